@@ -23,7 +23,7 @@ from pedsafe.signals.filters import (
     pad_samples,
 )
 
-# research/equations-check.md §4, coefficients at fs = 10 kHz (computed there independently).
+# docs/research/equations-check.md §4, coefficients at fs = 10 kHz (computed there independently).
 TABLE_10KHZ = {
     60: (0.00145237, 0.00290473, 1.88934322, -0.89515269),
     180: (0.01179627, 0.02359254, 1.67011746, -0.71730255),

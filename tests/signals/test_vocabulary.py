@@ -11,7 +11,7 @@ from pedsafe.signals.filters import CFC_CLASSES
 from pedsafe.signals.vocabulary import CHANNELS, ChannelSpec, channel_names, channel_spec
 from pedsafe.units import SI_UNITS
 
-# /tmp/channels_spec.md rows, expanded by hand: 12 head + 6 neck + 2 contact + 2 clavicle
+# The channel table of docs/channels.md, counted by family: 12 head + 6 neck + 2 contact + 2 clavicle
 # + 4 humerus + 4 forearm + 2 wrist + 4 thorax + 2 abdomen + 1 lumbar width + 2 abdomen contact
 # + 1 lumbar force + 1 pelvis + 2 femoral neck + 12 femur + 12 tibia + 2 condyle + 2 plateau
 # + 2 varus + 2 shear + 2 ankle angle + 2 ankle force = 81

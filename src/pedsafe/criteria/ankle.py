@@ -15,7 +15,7 @@ time of the peak angle magnitude (the metrics ``ankle_xversion_angle`` and ``ank
   instant is what the joint carried while the ligaments were most stretched.
 
 Because the printed force term lowers the risk (compression protective; its sign could not be
-verified against Funk 2002, see research/equations-check.md §5), the peak-angle instant is not
+verified against Funk 2002, see docs/research/equations-check.md §5), the peak-angle instant is not
 always the instant of highest risk. :func:`ankle_load_at_peak_funk` therefore also finds the pair
 at the time-maximum of ``lambda(t)``; its risk is the largest the record reaches. It is public API
 (not a registered metric) so a risk engineer can compare the two pairings.

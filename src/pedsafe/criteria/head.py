@@ -61,7 +61,7 @@ ROTATION_CFC = 60
 
 #: BrIC critical angular velocities (x, y, z), rad/s, Takhounts et al. 2013, Stapp Car Crash J 57:
 #: 243-266, as listed by the Elemance BrIC knowledge-base page
-#: (https://www.elemance.com/knowledge-base/bric/); research/equations-check.md section 2.
+#: (https://www.elemance.com/knowledge-base/bric/); docs/research/equations-check.md section 2.
 BRIC_CRITICAL_CSDM = (66.2, 59.1, 44.25)
 #: BrIC critical values from the MPS-based calibration (same sources), rad/s.
 BRIC_CRITICAL_MPS = (66.3, 53.8, 41.5)
@@ -71,7 +71,7 @@ BRIC_CRITICAL_AVERAGE = (66.25, 56.45, 42.87)
 
 #: UBrIC critical angular velocities (x, y, z), rad/s, MPS calibration: Gabler, Crandall & Panzer
 #: 2018, Ann Biomed Eng 46:972-985, Table 4, as reproduced by public implementations
-#: (research/equations-check.md section 2). Not verified against the paper: another stored version
+#: (docs/research/equations-check.md section 2). Not verified against the paper: another stored version
 #: of one of those implementations lists (179, 208, 112) rad/s and (13.7, 10.1, 8.54) krad/s^2
 #: (docs/equations/criteria_head_neck.md). UBrIC_MPS feeds no risk function.
 UBRIC_MPS_OMEGA_CRITICAL = (211.0, 171.0, 115.0)

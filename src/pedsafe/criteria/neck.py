@@ -64,7 +64,7 @@ class NijLimits:
 #: Seed Table 4.1 (Bollapragada 2019, "Peak Limits and Nij Intercepts"), which reproduces Eppinger
 #: et al. 2000 (NHTSA, "Supplement: Development of improved injury criteria for the assessment of
 #: advanced automotive restraint systems - II"). The 50M row equals the FMVSS 208 in-position values
-#: (6806 / 6160 N, 310 / 135 N m; peaks 4170 / 4000 N; research/equations-check.md section 3, High);
+#: (6806 / 6160 N, 310 / 135 N m; peaks 4170 / 4000 N; docs/research/equations-check.md section 3, High);
 #: the 5F and 95M rows match Eppinger's proposal. The CRABI, 3YO and 6YO rows are Eppinger's scaled
 #: values and differ from the out-of-position values FMVSS 208 finally adopted (equations-check
 #: section 3, Medium) -- use them as the seed did.
@@ -83,7 +83,7 @@ NIJ_LIMITS: Mapping[str, NijLimits] = {
 
 #: Distance from the upper-neck load cell's sensing axis to the occipital condyles, m, for the
 #: Hybrid III 50th male: My_oc = My - 0.01778 Fx (0.7 in; SAE J1733 / FMVSS 208 Nij calculation,
-#: as cited in research/equations-check.md section 3). Only the 50M offset is tabulated here; for
+#: as cited in docs/research/equations-check.md section 3). Only the 50M offset is tabulated here; for
 #: other dummies pass ``condyle_offset_m`` explicitly.
 CONDYLE_OFFSET_M: Mapping[str, float] = {"50M": 0.01778}
 

@@ -44,7 +44,7 @@ __all__ = [
 #: Intercept of the NISS mortality logistic, seed Eq 8.2 (Meredith et al. 2002, J Trauma 53:621).
 MEREDITH_INTERCEPT = 4.746
 #: Slope per NISS point. The seed prints 0.934; 0.0934 reproduces seed Table D.3 (all 10 rows to
-#: the printed 2 decimals within 1e-4) -- see docs/equations/loss.md and research/equations-check §7.
+#: the printed 2 decimals within 1e-4) -- see docs/equations/loss.md and docs/research/equations-check.md §7.
 MEREDITH_SLOPE = 0.0934
 #: NISS of any pedestrian with an AIS 6 injury, and the largest NISS (3 x 5^2) (Osler et al. 1997).
 NISS_MAX = 75

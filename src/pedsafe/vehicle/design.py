@@ -470,7 +470,7 @@ def baseline() -> VehicleDesign:
     No published sedan with all 21 values is in our sources (``docs/vehicle.md``), so the
     baseline is the centre of the box. Its BLE height, 749.85 mm, agrees with the median
     hood-leading-edge height of cars, about 75 cm (Monfort & Mueller, via
-    ``research/public-data.md`` §5). The same design is bundled as ``data/baseline_design.json``.
+    ``docs/research/public-data.md`` §5). The same design is bundled as ``data/baseline_design.json``.
     """
     sp = design_space()
     return VehicleDesign(sp.midpoint, "baseline (mid-point of every Table 9.1 bound)", space=sp)

@@ -145,13 +145,13 @@ WINDSCREEN_SUPPORT_DEFLECTION = 0.100
 UNLOADING_FACTOR = 1.0
 
 #: Coulomb friction coefficient between the pedestrian and the vehicle surface. Labelled
-#: default (seed silent): 0.3, the value of the MuJoCo prototype (research/mujoco-feasibility.md);
+#: default (seed silent): 0.3, the value of the MuJoCo prototype (docs/research/mujoco-feasibility.md);
 #: the seed cites Elliott et al. 2012, who found the MADYMO pedestrian model largely unaffected
 #: by vehicle-pedestrian friction.
 FRICTION_COEFFICIENT = 0.3
 
 #: Slip speed over which Coulomb friction is regularised, m/s (prototype value; its damping
-#: mu*Fn/eps limits the explicit step, research/mujoco-feasibility.md pitfall 6).
+#: mu*Fn/eps limits the explicit step, docs/research/mujoco-feasibility.md pitfall 6).
 FRICTION_SMOOTHING_SPEED = 0.1
 
 
