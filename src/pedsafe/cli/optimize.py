@@ -1,4 +1,4 @@
-"""``pedsafe optimize``: optimal front ends (issue #7), the command over
+"""``pedsafe optimize``: optimal front ends, the command over
 :func:`pedsafe.optimize.run_optimisation`."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``pedsafe population``: population-expected LYLF / LYLD / LYLC of designs (issue #7), the
+"""``pedsafe population``: population-expected LYLF / LYLD / LYLC of designs, the
 command over :func:`pedsafe.population.store.run_population`."""
 
 from __future__ import annotations

@@ -51,7 +51,7 @@ def run_command(
     ] = None,
     simulator: Annotated[
         str | None,
-        typer.Option("--simulator", help="mujoco (pedsafe.impact, issue #4) or synthetic (a test double, not physics)."),
+        typer.Option("--simulator", help="mujoco (pedsafe.impact) or synthetic (a test double, not physics)."),
     ] = None,
     samples: Annotated[int | None, typer.Option("--samples", help="Monte Carlo virtual pedestrians per run (50,000).")] = None,
     workers: Annotated[int | None, typer.Option("--workers", help="Local workers (default: all cores).")] = None,

@@ -1,4 +1,4 @@
-"""Impact simulation of a pedestrian struck by the parametric front end (issue #4).
+"""Impact simulation of a pedestrian struck by the parametric front end.
 
 - :mod:`pedsafe.impact.contact` -- the moving vehicle front end as a MuJoCo contact: userdata
   layout, numpy reference (:meth:`VehicleContact.reference_step`) and the compiled C

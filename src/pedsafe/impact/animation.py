@@ -45,11 +45,11 @@ __all__ = [
     "write_animation",
 ]
 
-#: Playback frame rate of the GIF, frames per second (issue #4: ~25 fps).
+#: Playback frame rate of the GIF, frames per second (about 25 fps: smooth playback in a browser).
 PLAYBACK_FPS = 25.0
-#: Slow-motion factor: the GIF plays this many times slower than real time (issue #4: 10x).
+#: Slow-motion factor: the GIF plays this many times slower than real time (10x: the 200 ms impact plays in 2 s).
 SLOWDOWN = 10.0
-#: Largest GIF size, bytes (issue #4: keep the file below 5 MB).
+#: Largest GIF size, bytes (kept below 5 MB so a report page stays light).
 MAX_BYTES = 5 * 1024 * 1024
 #: Points per projected ellipse or circle of a geom outline: the drawn polygon is inscribed in
 #: the exact outline and falls short of it by at most 1 - cos(pi / 48) = 0.2 %.
@@ -67,7 +67,7 @@ _GEOM_TYPES = {int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
                int(mujoco.mjtGeom.mjGEOM_BOX): "box"}
 _REL_TOL = 1e-9
 #: World y of the front end's centre line, m: the vehicle strikes the pedestrian, who stands at
-#: the origin, with its centre (seed §9.2 models the centre of the car; contract of issue #4).
+#: the origin, with its centre (seed §9.2 models the centre of the car; the impact contract of docs/impact.md).
 _VEHICLE_Y_CENTRE = 0.0
 
 

@@ -1,4 +1,4 @@
-"""One impact scenario and its result (contract of issue #4).
+"""One impact scenario and its result (the impact contract of docs/impact.md).
 
 :class:`Scenario` is what is struck and how: speed, end time, time step, pedestrian preset,
 stance, recording rate. :class:`ImpactResult` is what :func:`pedsafe.impact.simulate` returns:
@@ -207,7 +207,7 @@ class AnimationFrames:
 
 @dataclass(frozen=True, eq=False)
 class ImpactResult:
-    """One simulated impact (contract of issue #4).
+    """One simulated impact (the impact contract of docs/impact.md).
 
     Attributes
     ----------

@@ -94,8 +94,8 @@ class Algorithm:
     initial : tuple of tuple of float, optional
         GA / DE / NSGA-II initial population, one row per individual in the optimiser's
         coordinates (default: pymoo's random sampling). It sets the population size, which
-        ``pop_size`` must then equal or leave unset. A warm start: e.g. the DOE designs of
-        issue #5, whose runs the optimisation store already holds.
+        ``pop_size`` must then equal or leave unset. A warm start: e.g. the designs of a
+        study (`pedsafe study`), whose runs the optimisation store already holds.
     """
 
     name: str = "cmaes"

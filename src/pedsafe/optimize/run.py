@@ -63,13 +63,13 @@ __all__ = [
     "pareto_figure",
 ]
 
-#: Virtual pedestrians for re-scoring the final designs (issue #7: "e.g. 200,000"; the seed's
+#: Virtual pedestrians for re-scoring the final designs (4x the seed's 50,000 samples; the seed's
 #: Table 8.2 shows the loss converged to < 1 % by 50,000).
 DEFAULT_RESCORE_SAMPLES = 200_000
 #: Re-scoring seed = optimisation seed + this (an independent stream of uniforms, so the final
 #: numbers are not the ones the optimiser was selected on).
 RESCORE_SEED_OFFSET = 1
-#: Objective -> label of its optimal design (issue #7 / seed chapter 2: "minimum fatality,
+#: Objective -> label of its optimal design (seed chapter 2: "minimum fatality,
 #: minimum disability, both").
 OPTIMUM_LABELS = {"LYLF": "fatality_optimal", "LYLD": "disability_optimal", "LYLC": "combined_optimal"}
 #: Plan keys that must match when a directory is resumed (the termination may change).

@@ -60,7 +60,7 @@ __all__ = [
     "compare_with_regression",
 ]
 
-#: Ishigami parameters of the common benchmark (Ishigami and Homma 1990; issue #7): a = 7, b = 0.1.
+#: Ishigami parameters of the common benchmark (Ishigami and Homma 1990): a = 7, b = 0.1.
 ISHIGAMI_A = 7.0
 ISHIGAMI_B = 0.1
 #: Bootstrap resamples for the confidence intervals (SALib's default). The interval half-width

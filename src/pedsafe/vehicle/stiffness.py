@@ -39,7 +39,7 @@ follows the same line back up, then the loading curve. The energy dissipated by 
 Friction. Coulomb, coefficient :data:`FRICTION_COEFFICIENT`, regularised over
 :data:`FRICTION_SMOOTHING_SPEED`.
 
-Soft tissue in series (issue #4). The struck body may carry a flesh layer (:class:`SoftTissue`):
+Soft tissue in series. The struck body may carry a flesh layer (:class:`SoftTissue`):
 an elastic pressure law ``p_t(x) = (E / T) x / (1 - x / T)`` of its compression ``x`` that
 bottoms out on the bone at its thickness ``T``. The geometric overlap ``d`` splits into the
 vehicle deflection ``d_v`` and the tissue compression ``x = d - d_v`` with equal force,
