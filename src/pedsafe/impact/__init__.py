@@ -35,12 +35,13 @@ __all__ = [
 ]
 
 from .recording import wrap_around_distance  # noqa: E402
-from .run import placement_front_x0, simulate, simulate_run, simulator_settings  # noqa: E402
+from .run import ImpactRun, placement_front_x0, simulate, simulate_run, simulator_settings  # noqa: E402
 from .scenario import AnimationFrames, ImpactResult, Scenario, default_end_time_s  # noqa: E402
 
 __all__ += [
     "AnimationFrames",
     "ImpactResult",
+    "ImpactRun",
     "Scenario",
     "default_end_time_s",
     "placement_front_x0",

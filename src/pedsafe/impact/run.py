@@ -6,6 +6,12 @@ the compiled vehicle contact (:meth:`pedsafe.impact.VehicleContact.install`) and
 channels. A run that goes unstable ends with ``status="failed"`` and a reason, never with
 numbers. :func:`simulate_run` is the DOE entry point (``pedsafe.study``).
 
+Extension points (public, so research scripts need no patching): ``simulate(...,
+edit_model=f, observer=g, tissue=..., law=...)`` changes the model before the first step,
+watches every recorded sample, replaces the soft-tissue table or the vehicle's contact law;
+:class:`ImpactRun` is the same run as an object whose model, data and contact can be read
+after :meth:`ImpactRun.setup` and stepped by hand.
+
 Every choice and its source: ``docs/impact.md``.
 """
 
@@ -26,12 +32,15 @@ from ..pedestrian.model import FOOT_FRICTION, fracture_pairs, joint_spring_actua
 from ..signals import ChannelSet
 from ..vehicle import VehicleDesign
 from ..vehicle.profile import BODY_REGION
+from ..vehicle.stiffness import ContactLaw
 from .contact import CHANNELS, VehicleContact
 from .recording import channels_from_record, sensor_columns, vehicle_frame, wrap_around_distance
 from .scenario import AnimationFrames, ImpactResult, Scenario
+from .tissue import check_tissue
 
 __all__ = [
     "simulate",
+    "ImpactRun",
     "simulate_run",
     "placement_front_x0",
     "INITIAL_GAP_M",
@@ -83,13 +92,36 @@ _NO_FACE_X_M = 1e6
 _PLACEMENT_SCREEN_M = 0.02
 
 
-def simulate(design: VehicleDesign, scenario: Scenario = DEFAULT_SCENARIO) -> ImpactResult:
+def simulate(design: VehicleDesign, scenario: Scenario = DEFAULT_SCENARIO, *,
+             edit_model=None, observer=None, tissue="default",
+             law: ContactLaw | None = None) -> ImpactResult:
     """Simulate one impact of ``design`` on the pedestrian of ``scenario``.
 
     Parameters
     ----------
     design : VehicleDesign
     scenario : Scenario
+    edit_model : callable, optional
+        ``edit_model(model)`` may change the run's own copy of the compiled ``mujoco.MjModel``
+        (joint stiffness, damping, ranges, armature, masses, actuator gains, ...) after the
+        pedestrian has settled and the vehicle has been placed, before the first step; it
+        edits in place and returns ``None``. The settled pose, the placement and the contact's
+        userdata are those of the unedited model (the settling is shared by every run of a
+        pedestrian and stance); ``mujoco.mj_forward`` is run after the edit so the derived
+        quantities (inertia, positions) start consistent. Default: no edit.
+    observer : callable, optional
+        ``observer(model, data, t)`` is called after every recorded sample (every
+        ``scenario.steps_per_sample`` steps), in time order, with ``t`` the sample's time, s:
+        the time of the step whose sensors, actuator and passive forces and contact outputs
+        ``data`` holds (its positions are one step later). It may read anything; what it
+        writes into ``data`` changes the run. Default: none.
+    tissue : "default", None, mapping or table
+        Soft-tissue layers of the struck geoms (:func:`pedsafe.impact.tissue.resolve_tissue`):
+        ``"default"`` (the package table, ``data/soft_tissue.csv``), ``None`` (rigid), a
+        mapping geom name -> ``SoftTissue`` or a table of ``(pattern, SoftTissue)`` rows like
+        :func:`pedsafe.impact.tissue.tissue_table`.
+    law : ContactLaw, optional
+        The vehicle's contact law; default ``ContactLaw.from_design(design)``.
 
     Returns
     -------
@@ -100,13 +132,11 @@ def simulate(design: VehicleDesign, scenario: Scenario = DEFAULT_SCENARIO) -> Im
     Raises
     ------
     InputError
-        For an argument of the wrong type (a bad run is a failed result, not an error).
+        For an argument of the wrong type, or an ``edit_model`` that returns a value (a bad
+        run is a failed result, not an error).
     """
-    if not isinstance(design, VehicleDesign):
-        raise InputError("design", type(design).__name__, "a pedsafe.vehicle.VehicleDesign")
-    if not isinstance(scenario, Scenario):
-        raise InputError("scenario", type(scenario).__name__, "a pedsafe.impact.Scenario")
-    return _Run(design, scenario).execute()
+    return ImpactRun(design, scenario, edit_model=edit_model, observer=observer, tissue=tissue,
+                     law=law).execute()
 
 
 def simulate_run(design: VehicleDesign, speed_kph: float, end_time_s: float):
@@ -422,14 +452,69 @@ def _compiled(preset, stance, nuserdata, timestep):
     return copy.copy(model), ped
 
 
-class _Run:
-    """One run's state (private; :func:`simulate` is the interface)."""
+def _check_hook(name: str, fn, signature: str):
+    if fn is not None and not callable(fn):
+        raise InputError(name, type(fn).__name__, f"None or a callable {signature}")
+    return fn
 
-    def __init__(self, design, scenario):
+
+class ImpactRun:
+    """One impact run as an object: :func:`simulate` is ``ImpactRun(...).execute()``.
+
+    Parameters
+    ----------
+    design, scenario, edit_model, observer, tissue, law
+        As :func:`simulate`.
+
+    Attributes
+    ----------
+    design : VehicleDesign
+    scenario : Scenario
+    model : mujoco.MjModel or None
+        The run's own compiled model (``None`` until :meth:`setup`).
+    data : mujoco.MjData or None
+        Its state: settled, placed, contact block written (``None`` until :meth:`setup`).
+    contact : VehicleContact or None
+        The placed vehicle contact (``contact.layout`` locates its outputs in ``data.userdata``;
+        ``contact.install()`` steps with it).
+    ped : pedsafe.pedestrian.Pedestrian or None
+        The built pedestrian (contact geoms, sensors).
+    nearest_geom : str
+        The geom the placement left :data:`INITIAL_GAP_M` to.
+
+    Notes
+    -----
+    After :meth:`setup` the model can also be stepped by hand: ``with run.contact.install():
+    mujoco.mj_step(run.model, run.data, n)``. :meth:`execute` sets up a run that has not been
+    set up, then steps, checks and records it; changes made to ``model`` between the two are
+    seen by the run like those of ``edit_model``.
+    """
+
+    def __init__(self, design: VehicleDesign, scenario: Scenario = DEFAULT_SCENARIO, *,
+                 edit_model=None, observer=None, tissue="default",
+                 law: ContactLaw | None = None):
+        if not isinstance(design, VehicleDesign):
+            raise InputError("design", type(design).__name__, "a pedsafe.vehicle.VehicleDesign")
+        if not isinstance(scenario, Scenario):
+            raise InputError("scenario", type(scenario).__name__, "a pedsafe.impact.Scenario")
+        if law is not None and not isinstance(law, ContactLaw):
+            raise InputError("law", type(law).__name__,
+                             "None or a pedsafe.vehicle.stiffness.ContactLaw")
         self.design, self.sc = design, scenario
+        self.edit_model = _check_hook("edit_model", edit_model, "edit_model(model) -> None")
+        self.observer = _check_hook("observer", observer, "observer(model, data, t)")
+        self.tissue = check_tissue(tissue)
+        self.law = law
+        self.model = self.data = self.contact = self.ped = None
+        self.nearest_geom = ""
+
+    @property
+    def scenario(self) -> Scenario:
+        return self.sc
 
     # -- build --------------------------------------------------------------------------------
-    def _setup(self):
+    def setup(self) -> ImpactRun:
+        """Build, settle and place the run (sets ``model``, ``data``, ``contact``, ``ped``)."""
         sc = self.sc
         qs, qp, bp, self.settle_info = _settled(sc.pedestrian, sc.stance)
         v = sc.speed_mps
@@ -437,7 +522,8 @@ class _Run:
         # with the default position sizes userdata; the placed contact is made afterwards
         ped_geoms = _contact_geoms(sc.pedestrian, sc.stance)
         pairs = _bone_pairs(sc.pedestrian, sc.stance)
-        probe = VehicleContact(self.design, v, ped_geoms, bone_pairs=pairs)
+        probe = VehicleContact(self.design, v, ped_geoms, bone_pairs=pairs, law=self.law,
+                               tissue=self.tissue)
         model, ped = _compiled(sc.pedestrian, sc.stance, probe.nuserdata, sc.time_step_s)
         data = mujoco.MjData(model)
         model.qpos_spring[:] = qs
@@ -448,16 +534,28 @@ class _Run:
         x0, who = placement_front_x0(model, data, ped.contact_geoms, probe.profile)
         contact = VehicleContact(self.design, v, ped.contact_geoms, front_x0=x0,
                                  y_centre=-float(sc.lateral_offset_m),
-                                 bone_pairs=pairs)
+                                 bone_pairs=pairs, law=self.law, tissue=self.tissue)
         contact.write_userdata(model, data)
+        if self.edit_model is not None:
+            out = self.edit_model(model)
+            if out is not None:
+                raise InputError("edit_model", f"a function returning {type(out).__name__}",
+                                 "a function that edits the model in place and returns None")
+            mujoco.mj_forward(model, data)
         self.model, self.data, self.ped, self.contact = model, data, ped, contact
         self.nearest_geom = who
+        return self
+
+    _setup = setup  # the former private name, for callers not yet moved to setup()
 
     # -- step and record ----------------------------------------------------------------------
     def execute(self) -> ImpactResult:
+        """Step, check and record the run (after :meth:`setup`, which it calls if needed)."""
         t_wall = _time.perf_counter()
-        self._setup()
+        if self.model is None:
+            self.setup()
         m, d, sc, c = self.model, self.data, self.sc, self.contact
+        observe = self.observer
         lay = c.layout
         k = sc.steps_per_sample
         # samples at ((i + 1) k - 1) dt up to the end time (i dt, 0 <= i <= T / dt, when k = 1)
@@ -507,6 +605,8 @@ class _Run:
                     fr_t[j] = rec_t[i]
                     fr_p[j] = d.geom_xpos[ped_geoms]
                     fr_R[j] = d.geom_xmat[ped_geoms].reshape(-1, 3, 3)
+                if observe is not None:
+                    observe(m, d, float(rec_t[i]))
                 if i % per_check == per_check - 1 or i == n - 1:
                     reason = _check_state(m, d, rec_t[max(0, i - per_check + 1)], (i + 1) * k * sc.time_step_s)
                     if reason:
@@ -661,6 +761,9 @@ class _Run:
         return ImpactResult("failed", reason, self.sc, self.design, ChannelSet([]), np.zeros(0),
                             {}, AnimationFrames.empty(), summary)  # fmt: skip
 
+
+#: The former private name of :class:`ImpactRun`, for callers not yet moved to it.
+_Run = ImpactRun
 
 #: Body parts of the contact sequence (summary ``first_contact_by_part_s``): geom-name prefixes
 #: of the pedestrian (pedsafe.pedestrian naming); the order of the PMHS sequence (pelvis,

@@ -1,0 +1,317 @@
+"""The contact block in ``data.userdata``: which geoms, which channels, where each value lives.
+
+One definition serves both implementations of the vehicle contact: the numpy side writes and
+reads the block through :class:`Layout`, and :func:`c_header` generates the matching C header
+for ``contact.c`` (compiled by :mod:`.build`). Also here: the outputs of a step read back
+(:class:`ContactForces`, :func:`read_forces`) and the listed pedestrian geoms checked and
+resolved against a model (:func:`parse_geoms`, :func:`resolve_geoms`).
+
+Equations and choices: ``docs/equations/contact.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from ..errors import InputError
+from ..vehicle.profile import BODY_REGION, CONTACT_REGIONS
+from .geometry import (
+    CONCAVE_BEVEL_SLOPE,
+    MAX_NEWTON_STEP,
+    NEWTON_ITERATIONS,
+    TINY_LENGTH,
+    TINY_LENGTH2,
+)
+
+__all__ = [
+    "CHANNELS",
+    "HEAD_CHANNELS",
+    "SHAPES",
+    "N_REGION",
+    "MAGIC",
+    "VERSION",
+    "HEADER_SLOTS",
+    "RECORDS",
+    "Layout",
+    "ContactForces",
+    "read_forces",
+    "c_header",
+    "parse_geoms",
+    "resolve_geoms",
+]
+
+#: Contact-force channels a pedestrian geom may feed (the impact contract of issue #4); index =
+#: channel code in userdata, ``-1`` = none (region ``""``).
+CHANNELS: tuple[str, ...] = ("head", "face", "pelvis", "abdomen_t12", "abdomen_l2")
+#: Channels whose contact counts as head contact (head impact time; a face-first strike is a
+#: head strike).
+HEAD_CHANNELS: tuple[str, ...] = ("head", "face")
+#: Geom shapes of vehicle-contact geoms (contract: no boxes or meshes), index = shape code.
+SHAPES: tuple[str, ...] = ("sphere", "capsule", "ellipsoid")
+#: MuJoCo geom type of each shape of :data:`SHAPES`.
+_MJ_GEOM = {
+    "sphere": int(mujoco.mjtGeom.mjGEOM_SPHERE),
+    "capsule": int(mujoco.mjtGeom.mjGEOM_CAPSULE),
+    "ellipsoid": int(mujoco.mjtGeom.mjGEOM_ELLIPSOID),
+}
+
+#: Contact regions of the vehicle (4: bumper, grille, bonnet, windscreen).
+N_REGION = len(CONTACT_REGIONS)
+#: Marker of a pedsafe contact block in userdata[0] ("pedsafe contact").
+MAGIC = 7305.0
+#: Version of the block's layout (checked by the C callback).
+VERSION = 3.0
+
+#: Fixed header slots, in order (userdata[i] for the i-th name).
+HEADER_SLOTS: tuple[str, ...] = (
+    "MAGIC", "VERSION", "SIZE", "NGEOM", "NSEG", "NARC", "NBONE",
+    "OFF_CURVE", "OFF_SEG", "OFF_ARC", "OFF_GEOM", "OFF_STATE",
+    "OFF_OUT_GEOM", "OFF_OUT_PAIR", "OFF_OUT_CHANNEL", "OFF_OUT_VREGION", "OFF_OUT_HEAD",
+    "OFF_BONE",
+    "SPEED", "FRONT_X0", "Y_CENTRE", "HALF_WIDTH", "SIDE_RADIUS", "MU", "EPS",
+)  # fmt: skip
+#: Fields of each record type (stride = number of fields).
+RECORDS: dict[str, tuple[str, ...]] = {
+    "CURVE": ("B1", "B2", "F1", "F2", "K3", "FU", "AREA"),  # one per contact region
+    # segments (vehicle frame); valid range [S_LO, S_HI], bevel-free range [B_LO, B_HI] (m)
+    "SEG": ("AX", "AZ", "BX", "BZ", "REGION", "S_LO", "S_HI", "B_LO", "B_HI"),
+    "ARC": ("CX", "CZ", "R", "START", "SWEEP", "REG_IN", "REG_OUT"),  # fillets
+    "GEOM": ("ID", "SHAPE", "CHANNEL", "TISSUE_K", "TISSUE_B"),  # listed pedestrian geoms
+    "STATE": tuple(f"DMAX_{r.upper()}" for r in CONTACT_REGIONS),  # per geom: vehicle defl.
+    "OUT_GEOM": ("FX", "FY", "FZ", "TX", "TY", "TZ"),  # per geom, world, torque about xipos
+    "OUT_PAIR": ("FN", "DEPTH"),  # per (geom, region)
+    "OUT_HEAD": ("FLAG", "TIME", "REGION", "PX", "PZ"),  # head contact
+    # capped spring pairs sharing one resultant cap (the two bending hinges of a bone site):
+    # their actuator ids
+    "BONE": ("ACT_X", "ACT_Y"),
+}
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Offsets of the sections of the contact block in ``data.userdata`` (starts at index 0).
+
+    The block is: header (:data:`HEADER_SLOTS`), 4 curves, ``nseg`` segments, ``narc`` arcs,
+    ``ngeom`` geom records, ``ngeom`` x 4 hysteresis states, then the outputs written every
+    step: ``ngeom`` x 6 force/torque, ``ngeom`` x 4 x 2 (normal force, depth) per pair,
+    5 channel forces, 4 vehicle-region forces, 5 head-contact values, then ``nbone``
+    actuator-id pairs (:func:`pedsafe.impact.fracture.resultant_cap_controls`). The C callback reads the offsets from
+    the header, so one compiled library serves any geom and pair count.
+    """
+
+    ngeom: int
+    nseg: int
+    narc: int
+    nbone: int = 0
+
+    def _sizes(self):
+        s = {k: len(v) for k, v in RECORDS.items()}
+        return [
+            ("CURVE", N_REGION * s["CURVE"]),
+            ("SEG", self.nseg * s["SEG"]),
+            ("ARC", self.narc * s["ARC"]),
+            ("GEOM", self.ngeom * s["GEOM"]),
+            ("STATE", self.ngeom * s["STATE"]),
+            ("OUT_GEOM", self.ngeom * s["OUT_GEOM"]),
+            ("OUT_PAIR", self.ngeom * N_REGION * s["OUT_PAIR"]),
+            ("OUT_CHANNEL", len(CHANNELS)),
+            ("OUT_VREGION", N_REGION),
+            ("OUT_HEAD", s["OUT_HEAD"]),
+            ("BONE", self.nbone * s["BONE"]),
+        ]
+
+    @property
+    def offsets(self) -> dict[str, int]:
+        """Start index of each section, by name (``CURVE``, ``SEG``, ..., ``OUT_HEAD``)."""
+        off, pos = {}, len(HEADER_SLOTS)
+        for name, size in self._sizes():
+            off[name] = pos
+            pos += size
+        return off
+
+    @property
+    def size(self) -> int:
+        """Total length of the block, mjtNum (set ``spec.nuserdata`` to at least this)."""
+        return len(HEADER_SLOTS) + sum(size for _, size in self._sizes())
+
+    def section(self, name: str) -> slice:
+        """Slice of one section of the block."""
+        sizes = dict(self._sizes())
+        start = self.offsets[name]
+        return slice(start, start + sizes[name])
+
+    @staticmethod
+    def slot(name: str) -> int:
+        """Index of a header slot."""
+        return HEADER_SLOTS.index(name)
+
+    @classmethod
+    def from_userdata(cls, userdata) -> Layout:
+        """Read the layout back from a written block (checks the marker and the offsets)."""
+        u = np.asarray(userdata, dtype=float)
+        if u.shape[-1] < len(HEADER_SLOTS) or u[..., 0].flat[0] != MAGIC:
+            raise InputError(
+                "userdata", "no pedsafe contact block", "a block written by write_userdata"
+            )
+        head = u.reshape(-1, u.shape[-1])[0]
+        lay = cls(*(int(head[cls.slot(k)]) for k in ("NGEOM", "NSEG", "NARC", "NBONE")))
+        for name, off in lay.offsets.items():
+            if int(head[cls.slot("OFF_" + name)]) != off:
+                raise InputError(f"userdata OFF_{name}", head[cls.slot("OFF_" + name)], str(off))
+        return lay
+
+
+
+def c_header() -> str:
+    """The C header matching :data:`HEADER_SLOTS` and :data:`RECORDS` (generated, not edited)."""
+    lines = [
+        "/* Generated by pedsafe.impact.layout.c_header(); do not edit. */",
+        "#ifndef PEDSAFE_CONTACT_LAYOUT_H",
+        "#define PEDSAFE_CONTACT_LAYOUT_H",
+        f"#define PS_MAGIC {MAGIC!r}",
+        f"#define PS_VERSION {VERSION!r}",
+        f"#define PS_NHEADER {len(HEADER_SLOTS)}",
+        f"#define PS_NREGION {N_REGION}",
+        f"#define PS_BODY_REGION {BODY_REGION}",
+        f"#define PS_NCHANNEL {len(CHANNELS)}",
+        f"#define PS_NEWTON_ITERATIONS {NEWTON_ITERATIONS}",
+        f"#define PS_MAX_NEWTON_STEP {MAX_NEWTON_STEP!r}",
+        f"#define PS_TINY_LENGTH {TINY_LENGTH!r}",
+        f"#define PS_TINY_LENGTH2 {TINY_LENGTH2!r}",
+        f"#define PS_CONCAVE_BEVEL_SLOPE {CONCAVE_BEVEL_SLOPE!r}",
+        f"#define PS_CAPSULE_AXIS_POINTS {_capsule_points()[0]}",
+        f"#define PS_CAPSULE_PATCH_POINTS {_capsule_points()[1]}",
+    ]
+    for i, name in enumerate(HEADER_SLOTS):
+        lines.append(f"#define PS_H_{name} {i}")
+    for rec, fields in RECORDS.items():
+        lines.append(f"#define PS_{rec}_STRIDE {len(fields)}")
+        for i, f in enumerate(fields):
+            lines.append(f"#define PS_{rec}_{f} {i}")
+    for i, s in enumerate(SHAPES):
+        lines.append(f"#define PS_SHAPE_{s.upper()} {i}")
+    for i, c in enumerate(CHANNELS):
+        lines.append(f"#define PS_CHANNEL_{c.upper()} {i}")
+    lines.append("#endif")
+    return "\n".join(lines) + "\n"
+
+
+def _capsule_points() -> tuple[int, int]:
+    # the quadrature of pedsafe.vehicle.stiffness.capsule_patch_area, which the C code mirrors
+    from ..vehicle import stiffness
+
+    return stiffness._CAPSULE_AXIS_POINTS, stiffness._CAPSULE_PATCH_POINTS
+
+
+
+class ContactForces(NamedTuple):
+    """Contact outputs of the last step, read from userdata (SI, world frame).
+
+    Attributes
+    ----------
+    force, torque : ndarray, (ngeom, 3)
+        Force on each listed geom, N, and its torque about the body COM (``xipos``), N m.
+    normal_force, depth : ndarray, (ngeom, 4)
+        Normal force, N, and penetration, m, per (geom, vehicle region); 0 when not in contact.
+    d_max : ndarray, (ngeom, 4)
+        Hysteresis state: largest vehicle deflection so far per (geom, region), m (the
+        overlap minus the tissue compression; the overlap itself for a rigid geom).
+    channel : dict
+        Magnitude of the summed contact force on the geoms of each :data:`CHANNELS`, N.
+    vehicle_region : dict
+        Magnitude of the summed contact force in each vehicle region, N.
+    head_contact : bool
+        Whether a head or face geom touches the vehicle now.
+    head_contact_time : float
+        Time of the first head/face contact, s (NaN before it).
+    head_contact_region : str
+        Vehicle region of the first head contact ("" before it).
+    head_contact_point : ndarray, (2,)
+        Point of the first head contact in the vehicle frame (x rearward, z up), m.
+    """
+
+    force: np.ndarray
+    torque: np.ndarray
+    normal_force: np.ndarray
+    depth: np.ndarray
+    d_max: np.ndarray
+    channel: dict
+    vehicle_region: dict
+    head_contact: bool
+    head_contact_time: float
+    head_contact_region: str
+    head_contact_point: np.ndarray
+
+
+
+def read_forces(userdata, layout: Layout | None = None) -> ContactForces:
+    """:class:`ContactForces` from one userdata row (layout read from the row if not given)."""
+    u = np.asarray(userdata, dtype=float)
+    lay = Layout.from_userdata(u) if layout is None else layout
+    g = lay.ngeom
+    out = u[lay.section("OUT_GEOM")].reshape(g, 6)
+    pair = u[lay.section("OUT_PAIR")].reshape(g, N_REGION, 2)
+    h = u[lay.section("OUT_HEAD")]
+    reg = int(h[2])
+    return ContactForces(
+        force=out[:, :3].copy(),
+        torque=out[:, 3:].copy(),
+        normal_force=pair[..., 0].copy(),
+        depth=pair[..., 1].copy(),
+        d_max=u[lay.section("STATE")].reshape(g, N_REGION).copy(),
+        channel=dict(zip(CHANNELS, u[lay.section("OUT_CHANNEL")].tolist(), strict=True)),
+        vehicle_region=dict(
+            zip(CONTACT_REGIONS, u[lay.section("OUT_VREGION")].tolist(), strict=True)
+        ),
+        head_contact=bool(h[0] > 0.5),
+        head_contact_time=float(h[1]) if h[1] >= 0.0 else float("nan"),
+        head_contact_region=CONTACT_REGIONS[reg] if reg >= 0 else "",
+        head_contact_point=h[3:5].copy() if h[1] >= 0.0 else np.full(2, np.nan),
+    )
+
+
+
+def parse_geoms(geoms) -> tuple[tuple[str, ...], np.ndarray]:
+    if isinstance(geoms, str | bytes) or not isinstance(geoms, Sequence) or not len(geoms):
+        raise InputError("geoms", geoms, "a non-empty sequence of ContactGeom or (name, region)")
+    names, chans = [], []
+    for g in geoms:
+        if hasattr(g, "name") and hasattr(g, "region"):
+            name, region = g.name, g.region
+            shape = getattr(g, "shape", None)
+            if shape is not None and shape not in SHAPES:
+                raise InputError(f"geom {name} shape", shape, "one of: " + ", ".join(SHAPES))
+        elif isinstance(g, tuple | list) and len(g) == 2:
+            name, region = g
+        else:
+            raise InputError("geoms item", g, "a ContactGeom or a (name, region) pair")
+        if region not in CHANNELS and region != "":
+            raise InputError(
+                f"geom {name} region", region, "one of: " + ", ".join(CHANNELS) + ", ''"
+            )
+        if name in names:
+            raise InputError("geoms", name, "each geom listed once")
+        names.append(str(name))
+        chans.append(CHANNELS.index(region) if region else -1)
+    return tuple(names), np.array(chans, dtype=int)
+
+
+
+def resolve_geoms(model: mujoco.MjModel, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Geom ids and shape codes (index in :data:`SHAPES`) of the named geoms of ``model``."""
+    ids, shapes = [], []
+    for name in names:
+        gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+        if gid < 0:
+            raise InputError("geom", name, "the name of a geom of the model")
+        gtype = int(model.geom_type[gid])
+        if gtype not in _MJ_GEOM.values():
+            raise InputError(f"geom {name} type", gtype, "sphere, capsule or ellipsoid")
+        ids.append(gid)
+        shapes.append(SHAPES.index(next(k for k, v in _MJ_GEOM.items() if v == gtype)))
+    return np.array(ids, dtype=int), np.array(shapes, dtype=int)
