@@ -1,8 +1,9 @@
 """Before/after table of docs/calibration.md: the baseline impact after each calibration step.
 
 Each step switches on one change on top of the previous ones, by editing the compiled model
-(the knee and the shoulder) or by choosing the reference areas, so the table can be
-regenerated from the current code:
+(the knee and the shoulder, through ``simulate(..., edit_model=...)``) or by choosing the
+reference areas (``simulate(..., law=...)``), so the table can be regenerated from the current
+code:
 
 0. as committed before the calibration: Table 9.2 areas, knee varus linear spring with a
    +-25 deg stiff stop, no shoulder armature;
@@ -13,7 +14,7 @@ regenerated from the current code:
 
 Usage::
 
-    python scripts/calibration_steps.py [--speeds 40,25]
+    python scripts/calibration_steps.py [--speeds 40,25]   # smallest: --speeds 25
 """
 
 from __future__ import annotations
@@ -24,9 +25,8 @@ import math
 import mujoco
 import numpy as np
 
-import pedsafe.impact.run as run_mod
 from pedsafe.criteria import evaluate
-from pedsafe.impact import Scenario, simulator_settings
+from pedsafe.impact import Scenario, simulate, simulator_settings
 from pedsafe.provenance import provenance
 from pedsafe.vehicle import baseline
 from pedsafe.vehicle.stiffness import CALIBRATED_CONTACT_AREA, SEED_CONTACT_AREA, ContactLaw
@@ -36,16 +36,10 @@ OLD_KNEE_STOP_DEG = 25.0
 STEPS = ("0 committed", "1 calibrated areas", "2 + shoulder armature", "3 + knee ligament failure")
 
 
-def _configure(step: int):
-    """Patch the runner's setup so that it builds the model and law of ``step``."""
-    orig = run_mod._Run._setup
-    areas = SEED_CONTACT_AREA if step == 0 else CALIBRATED_CONTACT_AREA
+def _edit(step: int):
+    """The model edit of ``step`` (``edit_model`` of :func:`pedsafe.impact.simulate`)."""
 
-    def setup(self):
-        orig(self)
-        m, c = self.model, self.contact
-        c.law = ContactLaw.from_design(self.design, reference_areas=areas)
-        c.write_userdata(m, self.data)
+    def edit(m):
         for j in range(m.njnt):
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or ""
             if name.startswith("shoulder_") and step < 2:
@@ -57,16 +51,14 @@ def _configure(step: int):
                 m.actuator_biasprm[a, 1] = 0.0
                 m.jnt_range[j] = np.radians([-OLD_KNEE_STOP_DEG, OLD_KNEE_STOP_DEG])
 
-    return orig, setup
+    return edit
 
 
 def row(step: int, speed: float) -> dict:
-    orig, setup = _configure(step)
-    run_mod._Run._setup = setup
-    try:
-        res = run_mod.simulate(baseline(), Scenario(speed_kph=speed))
-    finally:
-        run_mod._Run._setup = orig
+    design = baseline()
+    areas = SEED_CONTACT_AREA if step == 0 else CALIBRATED_CONTACT_AREA
+    res = simulate(design, Scenario(speed_kph=speed), edit_model=_edit(step),
+                   law=ContactLaw.from_design(design, reference_areas=areas))
     if not res.ok:
         return {"status": res.reason}
     m = evaluate(res.channels).values

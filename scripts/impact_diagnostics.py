@@ -1,7 +1,8 @@
 """Diagnose one impact: per-(geom, region) contact forces and depths, and key loads over time.
 
-Re-runs the stepping loop of :func:`pedsafe.impact.simulate` (same build, settling, placement
-and C contact) while keeping the contact outputs of every (geom, region) pair, then prints
+Runs :func:`pedsafe.impact.simulate`'s own run (:class:`pedsafe.impact.ImpactRun`) with an
+``observer`` that keeps the contact outputs of every (geom, region) pair at every recorded
+sample, then prints
 
 1. for every pair that touched: peak normal force, peak depth, the region's zone-III start
    (e1 + e2) and the depth beyond it, and the times;
@@ -12,7 +13,7 @@ It is a diagnostic (docs/calibration.md), not part of the package API.
 
 Usage::
 
-    python scripts/impact_diagnostics.py [--speed 40] [--every 5] [--design FILE]
+    python scripts/impact_diagnostics.py [--speed 40] [--every 5] [--design FILE]   # one run
 """
 
 from __future__ import annotations
@@ -20,12 +21,10 @@ from __future__ import annotations
 import argparse
 import math
 
-import mujoco
 import numpy as np
 
 from pedsafe.criteria import evaluate
-from pedsafe.impact import Scenario, simulate
-from pedsafe.impact.run import _Run
+from pedsafe.impact import ImpactRun, Layout, Scenario
 from pedsafe.vehicle import VehicleDesign, baseline
 from pedsafe.vehicle.profile import CONTACT_REGIONS
 
@@ -34,20 +33,23 @@ TRACKED = ("HIC15", "scalp_force", "Nij", "upper_neck_compression", "femur_momen
            "tibia_moment_mid", "knee_bending_angle", "knee_shear_displacement")
 
 
-def _pair_record(design, scenario):
-    run = _Run(design, scenario)
-    run._setup()
-    m, d, c = run.model, run.data, run.contact
-    lay = c.layout
-    sl = lay.section("OUT_PAIR")
-    n = int(round(scenario.duration_s / scenario.time_step_s)) + 1
-    t = np.arange(n) * scenario.time_step_s
-    pair = np.empty((n, lay.ngeom, len(CONTACT_REGIONS), 2))
-    with c.install():
-        for i in range(n):
-            mujoco.mj_step(m, d, 1)
-            pair[i] = d.userdata[sl].reshape(lay.ngeom, len(CONTACT_REGIONS), 2)
-    return t, pair, c
+class PairRecorder:
+    """Observer keeping (normal force, depth) of every (geom, region) pair at every sample."""
+
+    def __init__(self):
+        self.times, self.rows, self.section = [], [], None
+
+    def __call__(self, model, data, t):
+        if self.section is None:
+            self.layout = Layout.from_userdata(data.userdata)
+            self.section = self.layout.section("OUT_PAIR")
+        self.times.append(t)
+        self.rows.append(data.userdata[self.section].copy())
+
+    def pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Sample times, s, and (samples, geoms, regions, 2) pair outputs (N, m)."""
+        shape = (len(self.rows), self.layout.ngeom, len(CONTACT_REGIONS), 2)
+        return np.array(self.times), np.array(self.rows).reshape(shape)
 
 
 def main(argv=None) -> int:
@@ -59,7 +61,11 @@ def main(argv=None) -> int:
     design = VehicleDesign.read_json(args.design) if args.design else baseline()
     sc = Scenario(speed_kph=args.speed)
 
-    t, pair, c = _pair_record(design, sc)
+    rec = PairRecorder()
+    run = ImpactRun(design, sc, observer=rec)
+    res = run.execute()
+    t, pair = rec.pairs()
+    c = run.contact
     z3 = [ch.deflections[1] for ch in c.law.characteristics]
     print(f"== contact pairs ({args.speed:g} km/h): peak force, peak depth, zone III start ==")
     print(f"{'geom':24s} {'region':10s} {'Fmax kN':>8s} {'t_F ms':>7s} {'dmax mm':>8s} "
@@ -74,7 +80,6 @@ def main(argv=None) -> int:
             print(f"{name:24s} {reg:10s} {fn[i_f] / 1e3:8.2f} {t[i_f] * 1e3:7.1f} "
                   f"{dep[i_d] * 1e3:8.1f} {t[i_d] * 1e3:7.1f} {z3[r] * 1e3:6.0f} {beyond:9.1f}")
 
-    res = simulate(design, sc)
     print("\n== summary ==")
     for k in ("status", "reason", "first_contact_time_s", "head_impact_time_s",
               "head_impact_speed_mps", "head_wrap_around_distance_m", "head_impact_region"):

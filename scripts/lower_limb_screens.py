@@ -1,8 +1,8 @@
 """Why the baseline's femur reaches fracture at 25 and 40 km/h: screens of docs/calibration.md.
 
-Each variant runs the baseline design (50th male, default stance) at 40 and 25 km/h through the
-normal runner, with one thing changed after the model is built (as `calibration_steps.py`
-does), and prints the peak femur and tibia bending moments (resultant, 3 sites, both sides,
+Each variant runs the baseline design (50th male, default stance) at 40 and 25 km/h through
+:func:`pedsafe.impact.simulate`, with one thing changed through its public hooks (a model edit
+after settling, ``edit_model``; a tissue table, ``tissue``; a contact law, ``law``), and prints the peak femur and tibia bending moments (resultant, 3 sites, both sides,
 unfiltered sensor), the number of fractured sites and HIC36:
 
 - ``as built``: the default model;
@@ -16,37 +16,36 @@ unfiltered sensor), the number of fractured sites and HIC36:
   settling (diagnostic only: the flesh that a rigid piece carries).
 
 It then splits the femur peak of the default model into the capped spring (the position
-actuator) and the hinge damper, and prints the rigid-rod estimate of the moment a lateral force
+actuator) and the hinge damper (read every step by an ``observer``), and prints the rigid-rod estimate of the moment a lateral force
 at the knee puts into a femur pinned at the hip (``M_max = F L / (3 sqrt 3)`` at ``L / sqrt 3``).
 
 Usage::
 
-    python scripts/lower_limb_screens.py [--speeds 40,25]
+    python scripts/lower_limb_screens.py [--speeds 40,25]   # smallest: --speeds 25
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
+import dataclasses
 import math
 
 import mujoco
 import numpy as np
 
-import pedsafe.impact.contact as contact_mod
-import pedsafe.impact.run as run_mod
 from pedsafe.criteria import evaluate
 from pedsafe.impact import Scenario, simulate, simulator_settings
+from pedsafe.impact.tissue import tissue_table
 from pedsafe.pedestrian import FIFTY_MALE
 from pedsafe.pedestrian.model import FRACTURE_MOMENT
 from pedsafe.pedestrian.segments import segment_table
 from pedsafe.provenance import provenance
 from pedsafe.vehicle import baseline
-from pedsafe.vehicle.stiffness import SEED_CONTACT_AREA, ContactLaw, SoftTissue
+from pedsafe.vehicle.stiffness import SEED_CONTACT_AREA, ContactLaw
 
 #: Flesh thicknesses of the tissue variants, m (femur pieces, tibia pieces; None = unchanged).
 TISSUE_VARIANTS = {"thigh tissue 50 mm": (0.050, None), "thigh 60 / shank 40 mm": (0.060, 0.040)}
-#: Mass fraction kept on the femur/tibia pieces in the mass diagnostic (session 4's 0.3).
+#: Mass fraction kept on the femur/tibia pieces in the mass diagnostic (labelled: 0.3).
 LEG_MASS_KEPT = 0.3
 SIDES = ("left", "right")
 SITES = ("proximal", "mid", "distal")
@@ -56,70 +55,35 @@ def _is_leg_piece(name: str) -> bool:
     return name.startswith(("femur_", "tibia_"))
 
 
-@contextlib.contextmanager
-def _patched_setup(edit):
-    """Run ``edit(run)`` after every ``_Run._setup`` inside the block."""
-    orig = run_mod._Run._setup
-
-    def setup(self):
-        orig(self)
-        edit(self)
-
-    run_mod._Run._setup = setup
-    try:
-        yield
-    finally:
-        run_mod._Run._setup = orig
-
-
-@contextlib.contextmanager
-def _patched_tissue(thigh, shank):
-    """Thicker flesh on the femur / tibia geoms (same modulus) inside the block."""
-    orig = contact_mod._tissue_rows
+def _thick_tissue(thigh, shank):
+    """The package tissue table with thicker flesh on the femur / tibia geoms (same modulus)."""
     new = {"femur*_geom": thigh, "tibia*_geom": shank}
-
-    def rows():
-        out = []
-        for pattern, t in orig():
-            T = new.get(pattern)
-            out.append((pattern, t if T is None else SoftTissue(T, t.modulus, t.name, t.source)))
-        return tuple(out)
-
-    contact_mod._tissue_rows = rows
-    try:
-        yield
-    finally:
-        contact_mod._tissue_rows = orig
+    return tuple((p, t if new.get(p) is None else dataclasses.replace(t, thickness=new[p]))
+                 for p, t in tissue_table())
 
 
-def _no_hinge_damping(run):
-    m = run.model
+def _no_hinge_damping(m):
     for j in range(m.njnt):
         if "_bend_" in (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or ""):
             m.dof_damping[m.jnt_dofadr[j]] = 0.0
 
 
-def _seed_areas(run):
-    run.contact.law = ContactLaw.from_design(run.design, reference_areas=SEED_CONTACT_AREA)
-    run.contact.write_userdata(run.model, run.data)
-
-
-def _light_legs(run):
-    m = run.model
+def _light_legs(m):
     for b in range(m.nbody):
         if _is_leg_piece(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or ""):
             m.body_mass[b] *= LEG_MASS_KEPT
             m.body_inertia[b] *= LEG_MASS_KEPT
-    mujoco.mj_forward(m, run.data)
 
 
 def _variants():
-    yield "as built", contextlib.nullcontext()
-    yield "hinge damping 0", _patched_setup(_no_hinge_damping)
+    """(label, keyword arguments of :func:`pedsafe.impact.simulate`) of each variant."""
+    yield "as built", {}
+    yield "hinge damping 0", {"edit_model": _no_hinge_damping}
     for label, (thigh, shank) in TISSUE_VARIANTS.items():
-        yield label, _patched_tissue(thigh, shank)
-    yield "Table 9.2 areas", _patched_setup(_seed_areas)
-    yield f"leg mass x {LEG_MASS_KEPT:g}", _patched_setup(_light_legs)
+        yield label, {"tissue": _thick_tissue(thigh, shank)}
+    yield "Table 9.2 areas", {"law": ContactLaw.from_design(baseline(),
+                                                            reference_areas=SEED_CONTACT_AREA)}
+    yield f"leg mass x {LEG_MASS_KEPT:g}", {"edit_model": _light_legs}
 
 
 def _peak(channels, bone):
@@ -128,9 +92,9 @@ def _peak(channels, bone):
                for site in SITES for s in SIDES)
 
 
-def screen(speed_kph: float) -> dict:
+def screen(speed_kph: float, **hooks) -> dict:
     """Peak femur / tibia moments (N m), fractures and HIC36 of one run of the baseline."""
-    r = simulate(baseline(), Scenario(speed_kph=speed_kph))
+    r = simulate(baseline(), Scenario(speed_kph=speed_kph), **hooks)
     if r.status != "ok":
         return {"status": r.status, "reason": r.reason}
     m = evaluate(r.channels)
@@ -140,11 +104,8 @@ def screen(speed_kph: float) -> dict:
             "fractures": sum(e["kind"] == "fracture" for e in events)}
 
 
-def femur_peak_decomposition(speed_kph: float) -> dict:
-    """The default model's largest femur site moment split into capped spring and damper, N m."""
-    run = run_mod._Run(baseline(), Scenario(speed_kph=speed_kph))
-    run._setup()
-    m, d = run.model, run.data
+def _femur_sites(m) -> list:
+    """(site, hinge dof addresses, fracture actuator ids, sensor address) of each femur site."""
     sites = []
     for s in SIDES:
         for site in SITES:
@@ -154,17 +115,25 @@ def femur_peak_decomposition(speed_kph: float) -> dict:
                                      f"femur_bend_{site}_{a}_{s}_fracture") for a in ("x", "y")]
             sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"femur_moment_{site}_{s}")
             sites.append((f"{site}_{s}", [m.jnt_dofadr[j] for j in jid], aid, m.sensor_adr[sid]))
-    best = {"sensor": -1.0}
-    n = round(run.sc.duration_s / run.sc.time_step_s)
-    with run.contact.install():
-        for _ in range(n):
-            mujoco.mj_step(m, d, 1)
-            for name, dof, act, adr in sites:
-                s = float(np.hypot(d.sensordata[adr], d.sensordata[adr + 1]))
-                if s > best["sensor"]:
-                    best = {"site": name, "time_ms": d.time * 1e3, "sensor": s,
-                            "spring": float(np.hypot(*d.actuator_force[act])),
-                            "damper": float(np.hypot(*d.qfrc_damper[dof]))}
+    return sites
+
+
+def femur_peak_decomposition(speed_kph: float) -> dict:
+    """The default model's largest femur site moment split into capped spring and damper, N m."""
+    sites, best = [], {"sensor": -1.0}
+
+    def watch(m, d, t):  # every recorded sample: every step at the default 10 kHz
+        nonlocal best
+        if not sites:
+            sites.extend(_femur_sites(m))
+        for name, dof, act, adr in sites:
+            s = float(np.hypot(d.sensordata[adr], d.sensordata[adr + 1]))
+            if s > best["sensor"]:
+                best = {"site": name, "time_ms": t * 1e3, "sensor": s,
+                        "spring": float(np.hypot(*d.actuator_force[act])),
+                        "damper": float(np.hypot(*d.qfrc_damper[dof]))}
+
+    simulate(baseline(), Scenario(speed_kph=speed_kph), observer=watch)
     return best
 
 
@@ -177,14 +146,13 @@ def main(argv=None) -> int:
     print(f"Made with: {provenance(simulator_settings()).markdown()}.\n")
     print(f"| variant | {head} |")
     print("|---|" + "---|---|---|" * len(speeds))
-    for label, ctx in _variants():
+    for label, hooks in _variants():
         cells = []
-        with ctx:
-            for v in speeds:
-                r = screen(v)
-                cells.append(f"{r['femur']:.0f} / {r['tibia']:.0f} | {r['fractures']} | "
-                             f"{r['HIC36']:.0f}" if r["status"] == "ok"
-                             else f"failed: {r['reason']} | | ")
+        for v in speeds:
+            r = screen(v, **hooks)
+            cells.append(f"{r['femur']:.0f} / {r['tibia']:.0f} | {r['fractures']} | "
+                         f"{r['HIC36']:.0f}" if r["status"] == "ok"
+                         else f"failed: {r['reason']} | | ")
         print(f"| {label} | " + " | ".join(cells) + " |")
     print()
     for v in speeds:

@@ -1,0 +1,140 @@
+"""Public extension points of one impact: edit_model, observer, tissue, law and ImpactRun."""
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from pedsafe.errors import InputError
+from pedsafe.impact import ImpactRun, Scenario, simulate
+from pedsafe.impact.tissue import tissue_table
+from pedsafe.vehicle import baseline
+from pedsafe.vehicle.stiffness import SEED_CONTACT_AREA, ContactLaw
+
+#: The bumper-leg phase only (30 ms at 40 km/h): first contact at ~1 ms.
+SC = Scenario(speed_kph=40.0, end_time_s=0.03)
+#: A channel the leg loading drives from the first contact on.
+TIBIA = "tibia_moment_mid_left_x"
+
+
+def _same(a, b) -> bool:
+    """Bit-identical channels and time of two results."""
+    return (np.array_equal(a.time, b.time) and set(a.channels) == set(b.channels)
+            and all(np.array_equal(a.channels[n].values, b.channels[n].values)
+                    for n in a.channels))
+
+
+@pytest.fixture(scope="module")
+def plain():
+    return simulate(baseline(), SC)
+
+
+def _heavy_shanks(model):
+    for b in range(model.nbody):
+        if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "").startswith("tibia_"):
+            model.body_mass[b] *= 2.0
+            model.body_inertia[b] *= 2.0
+
+
+def test_the_plain_run_is_ok(plain):
+    assert plain.ok
+    assert np.max(np.abs(plain.channels[TIBIA].values)) > 10.0  # N m: the bumper loads the leg
+
+
+def test_edit_model_changes_the_run_and_only_that_run(plain):
+    seen = []
+    edited = simulate(baseline(), SC, edit_model=lambda m: (seen.append(m), _heavy_shanks(m))[-1])
+    assert edited.ok and len(seen) == 1 and isinstance(seen[0], mujoco.MjModel)
+    a, b = plain.channels[TIBIA].values, edited.channels[TIBIA].values
+    assert np.max(np.abs(a - b)) > 0.05 * np.max(np.abs(a))  # heavier shanks, other moments
+    # the edit acted on the run's own copy: a later plain run is the first plain run, bit for bit
+    assert _same(simulate(baseline(), SC), plain)
+
+
+def test_an_edit_that_changes_nothing_keeps_the_run_bit_identical(plain):
+    assert _same(simulate(baseline(), SC, edit_model=lambda m: None), plain)
+
+
+def test_observer_sees_every_recorded_sample_in_time_order(plain):
+    times, head = [], []
+
+    def watch(model, data, t):
+        times.append(t)
+        head.append(data.sensordata[model.sensor_adr[mujoco.mj_name2id(
+            model, mujoco.mjtObj.mjOBJ_SENSOR, "head_vel")]])
+
+    res = simulate(baseline(), SC, observer=watch)
+    assert _same(res, plain)  # watching does not change the run
+    t = np.array(times)
+    assert np.array_equal(t, res.time) and np.all(np.diff(t) > 0.0)
+    assert len(t) == round(SC.duration_s / SC.time_step_s) + 1
+    assert np.isfinite(head).all()
+
+
+def test_observer_with_several_steps_per_sample_sees_the_samples():
+    sc = dataclasses.replace(SC, end_time_s=0.01, record_rate_hz=2500.0)
+    times = []
+    res = simulate(baseline(), sc, observer=lambda m, d, t: times.append((t, d.time)))
+    t, dtime = np.array(times).T
+    assert sc.steps_per_sample == 4 and np.array_equal(t, res.time)
+    # data holds the state one step after the sample's time (its sensors are those of t)
+    np.testing.assert_allclose(dtime - t, sc.time_step_s, rtol=0, atol=1e-12)
+
+
+def test_tissue_table_passed_in(plain):
+    # the package table passed explicitly is the default
+    assert _same(simulate(baseline(), SC, tissue=tissue_table()), plain)
+    thick = tuple((p, dataclasses.replace(t, thickness=2.0 * t.thickness))
+                  if p.startswith("tibia") else (p, t) for p, t in tissue_table())
+    assert thick != tissue_table()
+    softer = simulate(baseline(), SC, tissue=thick)
+    rigid = simulate(baseline(), SC, tissue=None)
+    a = plain.channels[TIBIA].values
+    for other in (softer, rigid):
+        assert other.ok
+        assert np.max(np.abs(other.channels[TIBIA].values - a)) > 0.01 * np.max(np.abs(a))
+
+
+def test_law_passed_in(plain):
+    assert _same(simulate(baseline(), SC, law=ContactLaw.from_design(baseline())), plain)
+    seed = ContactLaw.from_design(baseline(), reference_areas=SEED_CONTACT_AREA)
+    other = simulate(baseline(), SC, law=seed)
+    assert not _same(other, plain)
+
+
+def test_impact_run_object_is_simulate_and_can_be_stepped_by_hand(plain):
+    run = ImpactRun(baseline(), SC).setup()
+    assert run.model is not None and run.contact.layout.ngeom == len(run.contact.geom_names)
+    assert run.scenario is SC and run.nearest_geom
+    assert _same(run.execute(), plain)
+    hand = ImpactRun(baseline(), SC).setup()
+    with hand.contact.install():
+        mujoco.mj_step(hand.model, hand.data, 20)
+    assert hand.contact.read_forces(hand.data).force.shape == (hand.contact.layout.ngeom, 3)
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"edit_model": 3}, "edit_model"),
+    ({"observer": "print"}, "observer"),
+    ({"tissue": 42}, "tissue"),
+    ({"tissue": "thick"}, "tissue"),
+    ({"tissue": [("femur*", 0.05)]}, "tissue row 0"),
+    ({"tissue": {"femur_geom": 0.05}}, "tissue[femur_geom]"),
+    ({"law": "soft"}, "law"),
+])
+def test_bad_hook_arguments_raise_before_running(kwargs, field):
+    with pytest.raises(InputError) as e:
+        ImpactRun(baseline(), SC, **kwargs)
+    assert e.value.field == field
+    assert "allowed" in str(e.value)
+
+
+def test_hook_errors_that_need_the_model():
+    with pytest.raises(InputError) as e:
+        simulate(baseline(), SC, edit_model=lambda m: m)  # returns a model instead of editing
+    assert e.value.field == "edit_model" and "returns None" in e.value.allowed
+    tissue = {"no_such_geom": tissue_table()[0][1]}
+    with pytest.raises(InputError) as e:
+        simulate(baseline(), SC, tissue=tissue)
+    assert e.value.field == "tissue key" and e.value.value == "no_such_geom"
