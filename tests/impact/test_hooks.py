@@ -108,6 +108,7 @@ def test_impact_run_object_is_simulate_and_can_be_stepped_by_hand(plain):
     assert run.model is not None and run.contact.layout.ngeom == len(run.contact.geom_names)
     assert run.scenario is SC and run.nearest_geom
     assert _same(run.execute(), plain)
+    assert _same(run.execute(), plain)  # a second execution starts from a fresh setup
     hand = ImpactRun(baseline(), SC).setup()
     with hand.contact.install():
         mujoco.mj_step(hand.model, hand.data, 20)

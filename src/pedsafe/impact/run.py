@@ -477,7 +477,7 @@ class ImpactRun:
     contact : VehicleContact or None
         The placed vehicle contact (``contact.layout`` locates its outputs in ``data.userdata``;
         ``contact.install()`` steps with it).
-    ped : pedsafe.pedestrian.Pedestrian or None
+    ped : pedsafe.pedestrian.model.PedestrianModel or None
         The built pedestrian (contact geoms, sensors).
     nearest_geom : str
         The geom the placement left :data:`INITIAL_GAP_M` to.
@@ -486,8 +486,9 @@ class ImpactRun:
     -----
     After :meth:`setup` the model can also be stepped by hand: ``with run.contact.install():
     mujoco.mj_step(run.model, run.data, n)``. :meth:`execute` sets up a run that has not been
-    set up, then steps, checks and records it; changes made to ``model`` between the two are
-    seen by the run like those of ``edit_model``.
+    set up (or has already been executed: each execution starts from a fresh setup), then
+    steps, checks and records it; changes made to ``model`` between :meth:`setup` and
+    :meth:`execute` are seen by the run like those of ``edit_model``.
     """
 
     def __init__(self, design: VehicleDesign, scenario: Scenario = DEFAULT_SCENARIO, *,
@@ -507,6 +508,7 @@ class ImpactRun:
         self.law = law
         self.model = self.data = self.contact = self.ped = None
         self.nearest_geom = ""
+        self._stepped = False
 
     @property
     def scenario(self) -> Scenario:
@@ -544,6 +546,7 @@ class ImpactRun:
             mujoco.mj_forward(model, data)
         self.model, self.data, self.ped, self.contact = model, data, ped, contact
         self.nearest_geom = who
+        self._stepped = False
         return self
 
     _setup = setup  # the former private name, for callers not yet moved to setup()
@@ -552,8 +555,9 @@ class ImpactRun:
     def execute(self) -> ImpactResult:
         """Step, check and record the run (after :meth:`setup`, which it calls if needed)."""
         t_wall = _time.perf_counter()
-        if self.model is None:
+        if self.model is None or self._stepped:
             self.setup()
+        self._stepped = True
         m, d, sc, c = self.model, self.data, self.sc, self.contact
         observe = self.observer
         lay = c.layout
