@@ -1,9 +1,9 @@
 /* pedsafe vehicle contact: the moving front end as a MuJoCo mjcb_control callback.
  *
  * Same algorithm, same order of operations as the numpy reference
- * pedsafe.impact.contact._reference (the tests compare the two to 1e-9 relative). Every
+ * pedsafe.impact.reference.reference_forces (the tests compare the two to 1e-9 relative). Every
  * parameter and every state lives in d->userdata; the layout (offsets, strides, codes) comes
- * from the header "pedsafe_contact_layout.h", generated from pedsafe.impact.contact by
+ * from the header "pedsafe_contact_layout.h", generated from pedsafe.impact.layout by
  * pedsafe.impact.build. No global or static mutable state: safe on mujoco.batch threads.
  * Only struct fields are read, no MuJoCo function is called, so no link to libmujoco is needed.
  * Equations: docs/equations/contact.md.
