@@ -10,7 +10,9 @@ with bumper, grille, bonnet and windscreen during the run. Reports the wall time
 
 best of ``--repeat`` runs, and the ratio numpy / C. Usage::
 
-    python benchmarks/contact.py [--steps 1500] [--repeat 3]
+    python benchmarks/contact.py [--steps 1500] [--repeat 3] [--quick]
+
+``--quick`` (CI): 100 steps, one run of each.
 """
 
 from __future__ import annotations
@@ -47,6 +49,8 @@ _CHANNEL = {
 }
 DT = 1e-4
 SPEED = 40.0 / 3.6
+#: Sizes of ``--quick`` (CI: seconds; its timings are not a measurement).
+QUICK = {"steps": 100, "repeat": 1}
 
 
 def build():
@@ -91,7 +95,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=1500)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="tiny sizes (CI): checks that it runs and what it reports, not its timings")
     args = ap.parse_args(argv)
+    if args.quick:  # the quick sizes become the defaults; options given still win
+        args = ap.parse_args(argv, argparse.Namespace(**QUICK))
     vc, m = build()
     res = {}
     for mode in ("c", "numpy", "none"):

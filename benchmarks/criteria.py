@@ -1,6 +1,6 @@
 """Benchmark: HIC15 + HIC36 on a 10 kHz, 300 ms record, against the plain double-loop reference.
 
-Run ``python benchmarks/criteria.py``. Prints the median time of the vectorised
+Run ``python benchmarks/criteria.py [--repeats 51] [--quick]``. Prints the median time of the vectorised
 :func:`pedsafe.criteria.head.hic_windows` (both windows in one pass) and of the plain Python
 double loop :func:`pedsafe.criteria.head.hic_bruteforce` (run once per window on the same record),
 and their ratio. Both are timed in this process with ``time.perf_counter``; the values they
@@ -20,6 +20,8 @@ from pedsafe.criteria.head import HIC15_WINDOW_S, HIC36_WINDOW_S, hic_bruteforce
 SAMPLE_RATE_HZ = 10_000.0
 DURATION_S = 0.300
 SEED = 2019
+#: Sizes of ``--quick`` (CI: seconds; its timings are not a measurement).
+QUICK = {"repeats": 3}
 
 
 def _record(seed: int = SEED) -> tuple[np.ndarray, np.ndarray]:
@@ -44,7 +46,10 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=51, help="repeats of the vectorised HIC (median)")
     p.add_argument("--reference-repeats", type=int, default=1, help="repeats of the double loop")
+    p.add_argument("--quick", action="store_true", help="tiny sizes (CI): checks that it runs and what it reports, not its timings")
     args = p.parse_args(argv)
+    if args.quick:  # the quick sizes become the defaults; options given still win
+        args = p.parse_args(argv, argparse.Namespace(**QUICK))
 
     t, a = _record()
     windows = (HIC15_WINDOW_S, HIC36_WINDOW_S)

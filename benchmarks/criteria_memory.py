@@ -8,7 +8,8 @@ needs and records its resident memory (the baseline), and reports the peak resid
 ``ru_maxrss`` is not used because Linux carries it over from the parent across ``exec``) above that
 baseline divided by the file size. The acceptance
 bound is 3 (docs/channels.md, "Large files"). ``--python`` runs another interpreter or checkout
-(e.g. ``PYTHONPATH=/path/to/old/src``) for a comparison on the same file.
+(e.g. ``PYTHONPATH=/path/to/old/src``) for a comparison on the same file. ``--json`` prints the
+measurements as JSON; ``--quick`` (what CI runs) uses a 25 MB file.
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ from pathlib import Path
 
 #: Peak memory above the baseline allowed per byte of input (issue acceptance).
 BOUND = 3.0
+#: Sizes of ``--quick`` (CI: seconds). Smaller files are dominated by fixed costs (4.7 x at 5 MB).
+QUICK = {"mb": 25.0}
 
 _MEASURE = r"""
 import json, sys
@@ -83,7 +86,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mb", type=float, default=173.0, help="file size, MB (the issue's case: 173)")
     ap.add_argument("--pythonpath", default=None, help="PYTHONPATH of a second run to compare (e.g. an old checkout's src)")
+    ap.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    ap.add_argument("--quick", action="store_true", help="a 25 MB file (CI)")
     args = ap.parse_args(argv)
+    if args.quick:  # the quick sizes become the defaults; options given still win
+        args = ap.parse_args(argv, argparse.Namespace(**QUICK))
     with tempfile.TemporaryDirectory(prefix="pedsafe-mem-") as tmp:
         path = Path(tmp) / "large.csv"
         size = write_large_csv(path, args.mb)
@@ -91,6 +98,9 @@ def main(argv=None) -> int:
         if args.pythonpath:
             env = dict(os.environ, PYTHONPATH=args.pythonpath)
             runs[f"PYTHONPATH={args.pythonpath}"] = measure(path, env=env)
+    if args.json:
+        print(json.dumps({"file_bytes": size, "bound": BOUND, "runs": runs}, indent=2))
+        return 0
     print(f"file: {size / 1e6:.1f} MB")
     for name, r in runs.items():
         print(f"{name}: baseline {r['baseline_bytes'] / 1e6:.0f} MB, peak {r['peak_bytes'] / 1e6:.0f} MB, "

@@ -14,7 +14,8 @@ The synthetic designs put no mass above a region's top level (the risk stage's "
 convention, ``designs_within_top_levels``); the loss refuses such mass.
 
 The kernel is element-wise numpy on length-M arrays (no BLAS), so it runs on one core whatever
-the thread settings. Run: ``python benchmarks/loss.py [--designs 500] [--samples 50000]``.
+the thread settings. Run: ``python benchmarks/loss.py [--designs 500] [--samples 50000] [--quick]``
+(``--quick``, what CI runs: 5 designs, M = 2000, one repeat).
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ REMAINING_YEARS = 33.97  # US male e(45), SSA 2012 (pedsafe.loss.tables)
 #: Injury metrics of an illustrative 40 km/h impact (SI units), run through pedsafe.risk.
 PIPELINE_METRICS = {"HIC15": 800.0, "UBrIC_CSDM": 0.4, "Nij": 0.5, "knee_bending_angle": 0.25,
                     "tibia_moment_mid": 280.0, "femur_moment_mid": 300.0, "pelvis_force": 6000.0}
+#: Sizes of ``--quick`` (CI: seconds; its timings are not a measurement).
+QUICK = {"designs": 5, "samples": 2000, "reference_samples": 200, "repeat": 1}
 
 
 def best_of(fn, repeat: int) -> float:
@@ -113,13 +116,16 @@ def reference_loss(p_exact: np.ndarray, samples: int, seed: int, injuries, fci) 
     return {k: float(np.mean(v)) for k, v in out.items()}
 
 
-def main() -> None:
+def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--designs", type=int, default=500)
     parser.add_argument("--samples", type=int, default=50_000)
     parser.add_argument("--reference-samples", type=int, default=2_000)
     parser.add_argument("--repeat", type=int, default=7)
-    args = parser.parse_args()
+    parser.add_argument("--quick", action="store_true", help="tiny sizes (CI): checks that it runs and what it reports, not its timings")
+    args = parser.parse_args(argv)
+    if args.quick:  # the quick sizes become the defaults; options given still win
+        args = parser.parse_args(argv, argparse.Namespace(**QUICK))
 
     rng = np.random.default_rng(20190101)
     typical = designs_within_top_levels(rng, TYPICAL_ALPHA, args.designs)
@@ -167,7 +173,8 @@ def main() -> None:
     print(f"reference vs vectorised means (M_ref = {n_ref}): "
           + ", ".join(f"{k} {ref[k]:.3f} / {getattr(vec, k):.3f}" for k in ("NISS", "WBFCI", "LYLC")))
     print("targets: one design <= 20 ms, 500 x 50,000 <= 15 s (single core)")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -5,6 +5,9 @@ Usage::
     python benchmarks/optimize.py [--workers 2] [--evaluations 400] [--samples 50000]
                                   [--rescore-samples 200000] [--seed 0]
                                   [--simulator synthetic|mujoco] [--mujoco-evaluations 26] [--json]
+                                  [--quick]
+
+``--quick`` (CI): 1 worker, 20 evaluations, M = 1000, re-scoring M = 2000.
 
 With ``--simulator synthetic`` (default; the test double, instant) it measures what the
 optimisation machinery costs around the simulator -- pymoo's ask and tell, dispatch to the
@@ -30,6 +33,9 @@ from pathlib import Path
 
 from pedsafe.optimize import Algorithm, DesignProblem, Termination, run_optimisation
 from pedsafe.study import LocalExecutor, resolve_simulator
+
+#: Sizes of ``--quick`` (CI: seconds; its timings are not a measurement).
+QUICK = {"workers": 1, "evaluations": 20, "samples": 1000, "rescore_samples": 2000, "mujoco_evaluations": 2}
 
 
 def _one(path: Path, problem: DesignProblem, algorithm: Algorithm, evaluations: int, args, simulator: str) -> dict:
@@ -64,7 +70,10 @@ def main(argv=None) -> int:
     ap.add_argument("--simulator", choices=("synthetic", "mujoco"), default="synthetic")
     ap.add_argument("--mujoco-evaluations", type=int, default=26)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="tiny sizes (CI): checks that it runs and what it reports, not its timings")
     args = ap.parse_args(argv)
+    if args.quick:  # the quick sizes become the defaults; options given still win
+        args = ap.parse_args(argv, argparse.Namespace(**QUICK))
     out = {"workers": args.workers, "samples": args.samples, "rescore_samples": args.rescore_samples, "runs": []}
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)

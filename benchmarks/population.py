@@ -3,6 +3,9 @@
 Usage::
 
     python benchmarks/population.py [--n 1000] [--workers 2] [--seed 0] [--loss-samples 10000] [--json]
+                                    [--quick]
+
+``--quick`` (CI): 2 scenarios on 1 worker, M = 1000.
 
 Runs the default :class:`pedsafe.population.PopulationModel` (scaled pedestrians, SSA ages,
 25:40 = 4:1 speeds, both gait phases, lateral band) against ``pedsafe.vehicle.baseline()`` with
@@ -19,6 +22,9 @@ import os
 from pedsafe.population import population_loss
 from pedsafe.vehicle import baseline
 
+#: Sizes of ``--quick`` (CI: seconds; its timings are not a measurement).
+QUICK = {"n": 2, "workers": 1, "loss_samples": 1000}
+
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -27,7 +33,10 @@ def main(argv=None) -> dict:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--loss-samples", type=int, default=10_000)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="tiny sizes (CI): checks that it runs and what it reports, not its timings")
     args = ap.parse_args(argv)
+    if args.quick:  # the quick sizes become the defaults; options given still win
+        args = ap.parse_args(argv, argparse.Namespace(**QUICK))
     res = population_loss(baseline(), n=args.n, seed=args.seed, workers=args.workers,
                           loss_samples=args.loss_samples)  # fmt: skip
     out = {

@@ -4,6 +4,9 @@ Usage::
 
     python benchmarks/sensitivity.py [--n-base 4096] [--resamples 100] [--designs 250]
                                      [--workers 2] [--samples 50000] [--degree quadratic] [--json]
+                                     [--quick]
+
+``--quick`` (CI): N = 64, 10 resamples, a 30 x 2 study on 1 worker, M = 1000.
 
 1. Ishigami (a = 7, b = 0.1): Saltelli sample of N base rows (N (D + 2) = 5 N evaluations),
    evaluation, SALib analysis with bootstrap intervals; wall time of each step and the largest
@@ -44,6 +47,9 @@ from pedsafe.sensitivity import (
 from pedsafe.study import LocalExecutor, run_study
 from pedsafe.study.regression import stepwise_lm
 from pedsafe.vehicle import design_space
+
+#: Sizes of ``--quick`` (CI: seconds; its timings are not a measurement).
+QUICK = {"n_base": 64, "resamples": 10, "designs": 30, "workers": 1, "samples": 1000}
 
 
 def _ishigami(n_base: int, resamples: int) -> dict:
@@ -109,7 +115,10 @@ def main(argv=None) -> int:
     ap.add_argument("--samples", type=int, default=50_000)
     ap.add_argument("--degree", default="quadratic")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="tiny sizes (CI): checks that it runs and what it reports, not its timings")
     args = ap.parse_args(argv)
+    if args.quick:  # the quick sizes become the defaults; options given still win
+        args = ap.parse_args(argv, argparse.Namespace(**QUICK))
     result = {"ishigami": _ishigami(args.n_base, args.resamples), "min_cv_r2": MIN_CV_R2}
     with tempfile.TemporaryDirectory() as tmp:
         result["surrogate"] = _surrogate(Path(tmp), args)

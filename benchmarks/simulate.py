@@ -1,6 +1,7 @@
 """Stepping wall time of one 200 ms / 40 km/h impact: compiled C contact vs the numpy reference.
 
-Run: ``python benchmarks/simulate.py``. Best of N repeats (one core; timings on shared VMs vary
+Run: ``python benchmarks/simulate.py [--repeats 3] [--reference-window-ms 50] [--quick]``
+(``--quick``, what CI runs: one repeat, a 5 ms reference window). Best of N repeats (one core; timings on shared VMs vary
 by +-30 %). The numpy reference (a Python loop of mj_step1 / reference_step / mj_step2) is run
 over a shorter window and scaled to 200 ms (stated in the output).
 
@@ -13,6 +14,7 @@ bounds what any solver change could save).
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import mujoco
@@ -24,6 +26,8 @@ from pedsafe.vehicle import baseline
 REPEATS = 3
 #: Window of the numpy-reference run, s (scaled to 0.2 s).
 REFERENCE_WINDOW_S = 0.05
+#: Sizes of ``--quick`` (CI: seconds; its timings are not a measurement).
+QUICK = {"repeats": 1, "reference_window_ms": 5.0}
 #: MuJoCo stage timers reported by the profile, with their labels.
 STAGES = (("mjTIMER_STEP", "whole step"),
           ("mjTIMER_POSITION", "position: kinematics, inertia, collision, constraint rows"),
@@ -60,12 +64,12 @@ def _no_constraint(model):
     model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
 
 
-def profile(design, sc) -> None:
+def profile(design, sc, repeats: int = REPEATS) -> None:
     """Print the stage split of one mj_step(nstep) call and the two information-only variants."""
-    runs = [_bare_step(design, sc, timers=True) for _ in range(REPEATS)]
+    runs = [_bare_step(design, sc, timers=True) for _ in range(repeats)]
     wall, data = min(runs, key=lambda r: r[0])
     total = data.timer[int(mujoco.mjtTimer.mjTIMER_STEP)].duration
-    print(f"  profile of one mj_step call (best of {REPEATS}, stage timers on: {wall:.3f} s):")
+    print(f"  profile of one mj_step call (best of {repeats}, stage timers on: {wall:.3f} s):")
     for key, label in STAGES:
         dur = data.timer[int(getattr(mujoco.mjtTimer, key))].duration
         print(f"    {label:58s}: {dur:.3f} s ({dur / total:5.1%})")
@@ -75,36 +79,47 @@ def profile(design, sc) -> None:
     rest = total - named
     print(f"    {'rest: contact callback, sensors, energy, smooth accel.':58s}: {rest:.3f} s "
           f"({rest / total:5.1%})")
-    base = min(_bare_step(design, sc)[0] for _ in range(REPEATS))
-    pgs = min(_bare_step(design, sc, _pgs)[0] for _ in range(REPEATS))
-    free = min(_bare_step(design, sc, _no_constraint)[0] for _ in range(REPEATS))
-    print(f"  information only (same call, best of {REPEATS}): Newton {base:.3f} s, PGS {pgs:.3f} s "
+    base = min(_bare_step(design, sc)[0] for _ in range(repeats))
+    pgs = min(_bare_step(design, sc, _pgs)[0] for _ in range(repeats))
+    free = min(_bare_step(design, sc, _no_constraint)[0] for _ in range(repeats))
+    print(f"  information only (same call, best of {repeats}): Newton {base:.3f} s, PGS {pgs:.3f} s "
           f"({pgs / base:.2f} x), constraints off {free:.3f} s ({free / base:.2f} x)")
 
 
-def main() -> None:
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=REPEATS)
+    ap.add_argument("--reference-window-ms", type=float, default=REFERENCE_WINDOW_S * 1e3,
+                    help="window of the numpy-reference run, ms (scaled to 200 ms)")
+    ap.add_argument("--quick", action="store_true",
+                    help="tiny sizes (CI): checks that it runs and what it reports, not its timings")
+    args = ap.parse_args(argv)
+    if args.quick:  # the quick sizes become the defaults; options given still win
+        args = ap.parse_args(argv, argparse.Namespace(**QUICK))
+    window_s = args.reference_window_ms * 1e-3
     design, sc = baseline(), Scenario(speed_kph=40.0)
     simulate(design, Scenario(end_time_s=0.01))  # settle cache, compile the C library
-    c_best = min(simulate(design, sc).summary["stepping_s"] for _ in range(REPEATS))
-    bare = [_bare_step(design, sc)[0] for _ in range(REPEATS)]
+    c_best = min(simulate(design, sc).summary["stepping_s"] for _ in range(args.repeats))
+    bare = [_bare_step(design, sc)[0] for _ in range(args.repeats)]
     ref = []
-    for _ in range(REPEATS):
+    for _ in range(args.repeats):
         run = _Run(design, sc)
         run._setup()
-        n = round(REFERENCE_WINDOW_S / sc.time_step_s)
+        n = round(window_s / sc.time_step_s)
         t0 = time.perf_counter()
         run.contact.step_reference(run.model, run.data, n)
-        ref.append((time.perf_counter() - t0) * sc.duration_s / REFERENCE_WINDOW_S)
+        ref.append((time.perf_counter() - t0) * sc.duration_s / window_s)
     r_best, b_best = min(ref), min(bare)
-    print(f"200 ms / 40 km/h impact, dt {sc.time_step_s * 1e3:g} ms, best of {REPEATS}:")
+    print(f"200 ms / 40 km/h impact, dt {sc.time_step_s * 1e3:g} ms, best of {args.repeats}:")
     print(f"  C contact, simulate() stepping + 10 kHz recording : {c_best:.3f} s")
     print(f"  C contact, one mj_step(nstep) call, no recording  : {b_best:.3f} s")
-    print(f"  numpy reference contact (Python loop; {REFERENCE_WINDOW_S * 1e3:g} ms window "
+    print(f"  numpy reference contact (Python loop; {window_s * 1e3:g} ms window "
           f"scaled to 200 ms, no recording): {r_best:.3f} s")
     print(f"  ratio numpy / C (no recording)                    : {r_best / b_best:.1f}")
     print("  target <= 0.2 s, goal 0.1 s:", "met" if c_best <= 0.2 else "NOT met")
-    profile(design, sc)
+    profile(design, sc, args.repeats)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

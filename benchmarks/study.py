@@ -3,7 +3,10 @@
 Usage::
 
     python benchmarks/study.py [--designs 250] [--speeds 25,40] [--workers 2] [--simulator synthetic]
-                               [--samples 50000] [--cost-s 0.05] [--efficiency-runs 80] [--json]
+                               [--samples 50000] [--cost-s 0.05] [--efficiency-runs 80] [--json] [--quick]
+
+``--quick`` (CI): 4 designs on 1 worker (so the efficiency is 1 -> 1, trivially 100 %), M = 1000,
+2 efficiency runs of 0.01 CPU s.
 
 Until issue #4 lands the only simulator is ``synthetic``, a test double that is instant, so:
 
@@ -32,6 +35,8 @@ from pedsafe.vehicle import VehicleDesign
 
 #: Runs committed in the ledger-only timing.
 _COMMIT_RUNS = 500
+#: Sizes of ``--quick`` (CI: seconds; its timings are not a measurement).
+QUICK = {"designs": 4, "workers": 1, "samples": 1000, "cost_s": 0.01, "efficiency_runs": 2}
 
 
 def _full_study(root: Path, args, speeds) -> dict:
@@ -116,7 +121,10 @@ def main(argv=None) -> int:
     p.add_argument("--cost-s", type=float, default=0.05, help="CPU s per emulated run (efficiency part)")
     p.add_argument("--efficiency-runs", type=int, default=80)
     p.add_argument("--json", action="store_true")
+    p.add_argument("--quick", action="store_true", help="tiny sizes (CI): checks that it runs and what it reports, not its timings")
     args = p.parse_args(argv)
+    if args.quick:  # the quick sizes become the defaults; options given still win
+        args = p.parse_args(argv, argparse.Namespace(**QUICK))
     speeds = tuple(float(v) for v in args.speeds.split(","))
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,19 +12,9 @@ from pedsafe.criteria import evaluate
 from pedsafe.errors import InputError
 from pedsafe.metrics import METRICS, Metrics
 from pedsafe.signals import Channel, ChannelSet
+from pedsafe.signals import example as GEN
 from pedsafe.signals.readers import read_csv
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _generator():
-    spec = importlib.util.spec_from_file_location("make_example", ROOT / "benchmarks" / "make_example.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-GEN = _generator()
 EXPECTED = GEN.expected_metrics()
 # noise-free closed forms vs filtered, noisy, 6-digit data: rotation metrics see the CFC 60 filter
 LOOSE = {"BrIC": 5e-3, "UBrIC_MPS": 5e-3, "UBrIC_CSDM": 1e-2}

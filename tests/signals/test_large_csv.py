@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -12,25 +9,8 @@ from pedsafe import storage
 from pedsafe.errors import InputError
 from pedsafe.signals.readers import CSV_MEMORY_PER_FILE_BYTE, read_csv
 
-BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "criteria_memory.py"
-
-
-def _bench():
-    spec = importlib.util.spec_from_file_location("criteria_memory", BENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-@pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="peak memory is read from /proc (Linux)")
-def test_criteria_peak_memory_is_at_most_three_times_the_file(tmp_path):
-    bench = _bench()
-    path = tmp_path / "large.csv"
-    size = bench.write_large_csv(path, 25.0)
-    r = bench.measure(path)
-    assert r["exit"] == 0 and r["stdout_ok"]
-    assert r["file_bytes"] == size > 24e6
-    assert r["ratio"] <= bench.BOUND, r  # peak above the process baseline / file size
+# The peak memory of `pedsafe criteria` on a 25 MB file (at most 3 x the file) is measured by
+# benchmarks/criteria_memory.py --quick, run in CI by tests/benchmarks/test_quick.py.
 
 
 def test_blocks_join_to_the_same_channels_as_one_parse(tmp_path, monkeypatch):
