@@ -79,43 +79,28 @@ NECK_FORCE = {"x": (-600.0, 0.140, 0.025), "y": (300.0, 0.140, 0.025), "z": (140
 NECK_MOMENT = {"x": (10.0, 0.140, 0.025), "y": (30.0, 0.140, 0.025), "z": (5.0, 0.140, 0.025)}
 FACE = (1200.0, 0.148, 0.012)
 AXIAL = {  # tension positive: negative peaks are compressive pulses
-    "clavicle_force_left": (-1100.0, 0.110, 0.020),
-    "clavicle_force_right": (-600.0, 0.112, 0.020),
-    "wrist_force_left": (-900.0, 0.115, 0.015),
-    "wrist_force_right": (-1400.0, 0.118, 0.015),
+    "clavicle_force_left": (-1100.0, 0.110, 0.020), "clavicle_force_right": (-600.0, 0.112, 0.020),
+    "wrist_force_left": (-900.0, 0.115, 0.015), "wrist_force_right": (-1400.0, 0.118, 0.015),
     "lumbar_force_z": (-1600.0, 0.080, 0.040),
-    "femoral_neck_force_left": (-2600.0, 0.030, 0.025),
-    "femoral_neck_force_right": (-1200.0, 0.035, 0.025),
-    "femoral_condyle_force_left": (-2000.0, 0.008, 0.020),
-    "femoral_condyle_force_right": (-1000.0, 0.012, 0.020),
-    "tibial_plateau_force_left": (-2400.0, 0.006, 0.020),
-    "tibial_plateau_force_right": (-1300.0, 0.010, 0.020),
-    "ankle_force_z_left": (-2000.0, 0.005, 0.030),
-    "ankle_force_z_right": (-1000.0, 0.010, 0.030),
+    "femoral_neck_force_left": (-2600.0, 0.030, 0.025), "femoral_neck_force_right": (-1200.0, 0.035, 0.025),
+    "femoral_condyle_force_left": (-2000.0, 0.008, 0.020), "femoral_condyle_force_right": (-1000.0, 0.012, 0.020),
+    "tibial_plateau_force_left": (-2400.0, 0.006, 0.020), "tibial_plateau_force_right": (-1300.0, 0.010, 0.020),
+    "ankle_force_z_left": (-2000.0, 0.005, 0.030), "ankle_force_z_right": (-1000.0, 0.010, 0.030),
 }
 CONTACT = {
     "abdomen_contact_force_t12": (1800.0, 0.095, 0.025),
     "abdomen_contact_force_l2": (2200.0, 0.095, 0.025),
     "pelvis_contact_force": (4200.0, 0.030, 0.025),
 }
-# bending moments: (resultant peak, direction of the moment vector in the x-y plane [deg], t0, T)
+# bending moments: (resultant peak, direction of the moment vector in the x-y plane [deg], t0, T);
+# femur and tibia: proximal, mid and distal sites of one leg a line
 MOMENTS = {
-    "humerus_moment_left": (90.0, 30.0, 0.105, 0.020),
-    "humerus_moment_right": (40.0, 120.0, 0.108, 0.020),
-    "forearm_moment_left": (45.0, 60.0, 0.110, 0.015),
-    "forearm_moment_right": (25.0, -45.0, 0.112, 0.015),
-    "femur_moment_proximal_left": (150.0, 10.0, 0.010, 0.020),
-    "femur_moment_mid_left": (220.0, 15.0, 0.010, 0.020),
-    "femur_moment_distal_left": (260.0, 20.0, 0.010, 0.020),
-    "femur_moment_proximal_right": (80.0, -10.0, 0.014, 0.020),
-    "femur_moment_mid_right": (120.0, -15.0, 0.014, 0.020),
-    "femur_moment_distal_right": (140.0, -20.0, 0.014, 0.020),
-    "tibia_moment_proximal_left": (180.0, 5.0, 0.004, 0.016),
-    "tibia_moment_mid_left": (240.0, 10.0, 0.004, 0.016),
-    "tibia_moment_distal_left": (160.0, 15.0, 0.004, 0.016),
-    "tibia_moment_proximal_right": (90.0, 170.0, 0.008, 0.016),
-    "tibia_moment_mid_right": (130.0, 175.0, 0.008, 0.016),
-    "tibia_moment_distal_right": (100.0, 180.0, 0.008, 0.016),
+    "humerus_moment_left": (90.0, 30.0, 0.105, 0.020), "humerus_moment_right": (40.0, 120.0, 0.108, 0.020),
+    "forearm_moment_left": (45.0, 60.0, 0.110, 0.015), "forearm_moment_right": (25.0, -45.0, 0.112, 0.015),
+    "femur_moment_proximal_left": (150.0, 10.0, 0.010, 0.020), "femur_moment_mid_left": (220.0, 15.0, 0.010, 0.020), "femur_moment_distal_left": (260.0, 20.0, 0.010, 0.020),
+    "femur_moment_proximal_right": (80.0, -10.0, 0.014, 0.020), "femur_moment_mid_right": (120.0, -15.0, 0.014, 0.020), "femur_moment_distal_right": (140.0, -20.0, 0.014, 0.020),
+    "tibia_moment_proximal_left": (180.0, 5.0, 0.004, 0.016), "tibia_moment_mid_left": (240.0, 10.0, 0.004, 0.016), "tibia_moment_distal_left": (160.0, 15.0, 0.004, 0.016),
+    "tibia_moment_proximal_right": (90.0, 170.0, 0.008, 0.016), "tibia_moment_mid_right": (130.0, 175.0, 0.008, 0.016), "tibia_moment_distal_right": (100.0, 180.0, 0.008, 0.016),
 }
 # trunk breadths: (initial breadth L0 [m], peak deflection Dm [m], t0, T)
 BREADTHS = {
@@ -131,12 +116,9 @@ BREADTHS = {
     "lumbar_halfbreadth_lateral": (0.140, 0.015, 0.090, 0.030),
 }
 KINEMATIC = {  # angles in rad, shear in m
-    "knee_varus_angle_left": (math.radians(-12.0), 0.010, 0.030),
-    "knee_varus_angle_right": (math.radians(5.0), 0.014, 0.030),
-    "knee_shear_left": (0.0040, 0.006, 0.020),
-    "knee_shear_right": (-0.0020, 0.010, 0.020),
-    "ankle_xversion_angle_left": (math.radians(-18.0), 0.015, 0.020),
-    "ankle_xversion_angle_right": (math.radians(10.0), 0.020, 0.020),
+    "knee_varus_angle_left": (math.radians(-12.0), 0.010, 0.030), "knee_varus_angle_right": (math.radians(5.0), 0.014, 0.030),
+    "knee_shear_left": (0.0040, 0.006, 0.020), "knee_shear_right": (-0.0020, 0.010, 0.020),
+    "ankle_xversion_angle_left": (math.radians(-18.0), 0.015, 0.020), "ankle_xversion_angle_right": (math.radians(10.0), 0.020, 0.020),
 }
 
 # CSV units of the columns that are not written in SI (the reader converts them).
