@@ -76,6 +76,20 @@ def assess(
         period life table.
     samples, seed, omit_regions, fci_table
         As in :func:`pedsafe.loss.estimate`.
+
+    Examples
+    --------
+    The bundled synthetic 40 km/h record (:mod:`pedsafe.signals.example`), scored with 2,000
+    virtual pedestrians:
+
+    >>> import pedsafe
+    >>> from pedsafe.signals import read_csv
+    >>> from pedsafe.signals.example import example_path
+    >>> a = pedsafe.assess(read_csv(example_path()), samples=2000, seed=0)
+    >>> round(a.metrics["HIC15"], 1), a.risks.p_exact.shape, a.loss.samples
+    (654.1, (17, 7), 2000)
+    >>> round(a.loss.LYLF, 2), round(a.loss.LYLD, 2), round(a.loss.LYLC, 2)
+    (2.64, 4.88, 7.51)
     """
     subject = Subject(
         age_years=DEFAULT_SUBJECT.age_years if age is None else age,

@@ -152,7 +152,15 @@ class Spread:
 
 
 def spread(values: Sequence[float]) -> Spread:
-    """:class:`Spread` of the finite entries of ``values``."""
+    """:class:`Spread` of the finite entries of ``values``.
+
+    Examples
+    --------
+    >>> from pedsafe.scatter import spread
+    >>> s = spread([610.0, 655.0, float("nan"), 700.0])  # a failed copy (NaN) is left out
+    >>> s.n, s.median, round(s.ratio, 4), round(s.cv, 4)
+    (3, 655.0, 1.1475, 0.0687)
+    """
     x = np.asarray(values, dtype=float).ravel()
     x = x[np.isfinite(x)]
     nan = math.nan

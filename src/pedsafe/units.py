@@ -107,6 +107,19 @@ def to_si(values, unit: str, *, field: str = "unit") -> tuple[np.ndarray, str]:
     -------
     (ndarray, str)
         The values in SI and the SI unit symbol.
+
+    Examples
+    --------
+    >>> from pedsafe.units import to_si
+    >>> to_si([1.0, 2.5], "g")
+    (array([ 9.80665 , 24.516625]), 'm/s^2')
+    >>> v, unit = to_si(40.0, "km/h")
+    >>> round(float(v), 4), unit
+    (11.1111, 'm/s')
+    >>> to_si(1.0, "furlong")
+    Traceback (most recent call last):
+    ...
+    pedsafe.errors.InputError: unit: got 'furlong'; allowed: one of: %, 1, G, N, N m, ...
     """
     si = si_unit_of(unit, field=field)
     factor = _UNITS[unit.strip()][1]

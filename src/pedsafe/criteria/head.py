@@ -321,6 +321,20 @@ def hic(time, acc_resultant_g, window: float) -> HICResult:
     See Also
     --------
     hic_windows : several windows in one pass (the algorithm is described there).
+
+    Examples
+    --------
+    A 100 g, 10 ms half-sine at 10 kHz: the closed form is 0.41465 A^2.5 T = 414.65 over the
+    window [0.165 T, 0.835 T] (docs/equations/criteria_head_neck.md); sampled, the window ends
+    fall on samples:
+
+    >>> import numpy as np
+    >>> from pedsafe.criteria.head import hic
+    >>> t = np.arange(0.0, 0.03, 1e-4)
+    >>> a = np.where(t <= 0.01, 100.0 * np.sin(np.pi * t / 0.01), 0.0)
+    >>> r = hic(t, a, 0.015)
+    >>> round(r.value, 1), round(r.t1 * 1e3, 1), round(r.t2 * 1e3, 1)
+    (414.5, 1.6, 8.4)
     """
     w = _as_window(window)
     try:

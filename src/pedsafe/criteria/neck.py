@@ -204,6 +204,17 @@ def nij(
     six-region scheme adds regions V and VI around the force axis where ``|Fz|/F_peak`` exceeds
     that sum, i.e. ``|My| < M_int |Fz| (1/F_peak - 1/F_int)``; there N = |Fz|/F_peak (Eq 4.7). Its
     continuous form is ``max(|Fz|/F_int + |My|/M_int, |Fz|/F_peak)``.
+
+    Examples
+    --------
+    Three samples (N, tension positive; N m, flexion positive), 50th-male limits of Table 4.1:
+
+    >>> from pedsafe.criteria.neck import nij
+    >>> r = nij([0.0, 1400.0, 2000.0], [0.0, 30.0, -20.0])
+    >>> round(r.ntf, 4), round(r.nte, 4)
+    (0.3025, 0.442)
+    >>> round(r.value, 4), round(2000.0 / 4170.0, 4), r.index  # the tension peak limit governs
+    (0.4796, 0.4796, 2)
     """
     lim = _limits(dummy)
     fz = _as_load(force_z, "force_z", "N")

@@ -101,6 +101,20 @@ def simulate(design: VehicleDesign, scenario: Scenario = DEFAULT_SCENARIO) -> Im
     ------
     InputError
         For an argument of the wrong type (a bad run is a failed result, not an error).
+
+    Examples
+    --------
+    The baseline front end at 40 km/h, 200 ms (a fraction of a second of stepping; the first
+    call in a process also builds the contact library and settles the pedestrian):
+
+    >>> import pedsafe
+    >>> r = pedsafe.simulate(pedsafe.baseline(), pedsafe.Scenario(speed_kph=40.0))
+    >>> r.status, r.summary["first_contact_region"], r.summary["head_impact_region"]
+    ('ok', 'bumper', 'windscreen')
+    >>> round(r.summary["head_impact_time_s"], 3), round(r.summary["head_impact_speed_mps"], 1)
+    (0.118, 10.6)
+    >>> r.channels["head_acc_x"].unit, r.channels["head_acc_x"].values.size
+    ('m/s^2', 2001)
     """
     if not isinstance(design, VehicleDesign):
         raise InputError("design", type(design).__name__, "a pedsafe.vehicle.VehicleDesign")

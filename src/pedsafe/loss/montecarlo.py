@@ -708,6 +708,26 @@ def estimate_from_risks(
     InputError
         On a bad shape, a probability outside [0, 1], rows not summing to 1, mass above a top
         level, an unknown region, ``samples < 2``, a negative seed or negative years.
+
+    Examples
+    --------
+    The region risks of a head impact of HIC15 = 800 (no other metric), 2,000 virtual
+    pedestrians, 33.97 remaining years:
+
+    >>> from pedsafe.loss import estimate_from_risks
+    >>> from pedsafe.risk import evaluate
+    >>> p = evaluate({"HIC15": 800.0}).p_exact
+    >>> p.shape
+    (17, 7)
+    >>> e = estimate_from_risks(p, samples=2000, seed=0, remaining_years=33.97)
+    >>> e.samples, round(e.NISS, 2), round(e.P_death, 4), round(e.LYLC, 3)
+    (2000, 2.71, 0.0122, 0.525)
+    >>> round(e.LYLF + e.LYLD - e.LYLC, 12)
+    0.0
+    >>> estimate_from_risks(p, samples=1, seed=0)
+    Traceback (most recent call last):
+    ...
+    pedsafe.errors.InputError: samples: got 1; allowed: an integer >= 2 (number of virtual pedestrians)
     """
     p = _check_risks(p_exact, batch=False)
     plan, top = _plan_for(injury_table, fci_table, top_levels, reading)

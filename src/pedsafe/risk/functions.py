@@ -83,6 +83,23 @@ class RiskFunction:
         Correction or caveat (empty when implemented as printed).
     covariates : tuple of (str, float)
         Covariate values bound into the parameters, e.g. ``(("age_years", 45.0),)``.
+
+    Examples
+    --------
+    Frozen, like a ``scipy.stats`` distribution: ``cdf`` and ``sf`` take metric values in SI.
+
+    >>> from pedsafe.risk import catalogue
+    >>> f = catalogue()["eq4.3_hic15_ais2"]
+    >>> type(f).__name__, f.metrics, f.units, f.ais
+    ('LognormalRisk', ('HIC15',), ('g^2.5 s',), 2)
+    >>> f.cdf([500.0, 1000.0, 1500.0]).round(4)
+    array([0.1876, 0.4737, 0.6606])
+    >>> round(float(f.cdf(1000.0) + f.sf(1000.0)), 12)
+    1.0
+    >>> f.cdf(-5.0)
+    Traceback (most recent call last):
+    ...
+    pedsafe.errors.InputError: HIC15: got -5.0; allowed: values >= 0 (g^2.5 s): a peak magnitude
     """
 
     id: str

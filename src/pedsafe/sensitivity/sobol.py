@@ -419,6 +419,20 @@ def analyze(
     Returns
     -------
     SobolResult
+
+    Examples
+    --------
+    The Ishigami function (a = 7, b = 0.1), whose indices are known in closed form, on
+    N = 256 base rows (256 (3 + 2) evaluations):
+
+    >>> import pandas as pd
+    >>> from pedsafe.sensitivity import analyze, ishigami, ishigami_indices, ishigami_problem, sample
+    >>> smp = sample(ishigami_problem(), 256, seed=0)
+    >>> smp.n_rows
+    1280
+    >>> res = analyze(smp, pd.DataFrame({"y": ishigami(smp.x)}), seed=0, num_resamples=20)
+    >>> res.table("y")["ST"].round(2).tolist(), ishigami_indices()["ST"].round(2).tolist()
+    ([0.54, 0.42, 0.24], [0.56, 0.44, 0.24])
     """
     import warnings
 

@@ -213,6 +213,24 @@ def cfc_filter(x, sample_rate: float, cfc: int) -> np.ndarray:
     Each end is extended by an odd reflection over 10 ms (:data:`PAD_DURATION_S`), the 2-pole
     recursion is run forward and then backward, each pass starting from the steady state of its
     first sample, and the extension is removed. A constant or a straight line passes unchanged.
+
+    Examples
+    --------
+    A 10 Hz signal with a 2 kHz ripple, sampled at 10 kHz: CFC 180 keeps the signal and removes
+    the ripple (away from the ends, where the odd reflection keeps the end samples):
+
+    >>> import numpy as np
+    >>> from pedsafe.signals import cfc_filter
+    >>> t = np.arange(0.0, 0.1, 1e-4)
+    >>> slow = np.sin(2 * np.pi * 10.0 * t)
+    >>> noisy = slow + 0.2 * np.sin(2 * np.pi * 2000.0 * t)
+    >>> y = cfc_filter(noisy, 10_000.0, 180)
+    >>> print(f"{np.abs(noisy - slow)[100:-100].max():.3f} -> {np.abs(y - slow)[100:-100].max():.4f}")
+    0.190 -> 0.0001
+    >>> cfc_filter(noisy, 1000.0, 180)
+    Traceback (most recent call last):
+    ...
+    pedsafe.errors.InputError: sample_rate: got 1000.0; allowed: >= 1800 Hz for CFC 180 ...
     """
     cfc = _check_cfc(cfc)
     fs = _check_sample_rate(sample_rate, cfc)

@@ -490,6 +490,24 @@ def run_study(
     Returns
     -------
     RunSummary
+
+    Examples
+    --------
+    Three designs at 40 km/h with the synthetic TEST DOUBLE (instant, not physics), scored with
+    1,000 virtual pedestrians, on one thread:
+
+    >>> import tempfile
+    >>> from pedsafe.study import LocalExecutor, open_study, run_study
+    >>> with tempfile.TemporaryDirectory() as tmp, LocalExecutor(1, "threads") as ex:
+    ...     s = run_study(tmp, designs=3, speeds_kph=(40.0,), seed=0, simulator="synthetic",
+    ...                   loss_samples=1000, executor=ex)
+    ...     study = open_study(tmp)
+    ...     losses = study.losses()
+    ...     study.close()
+    >>> s.runs_total, s.runs_ok, s.runs_scored, s.complete
+    (3, 3, 3, True)
+    >>> losses["design_id"].tolist(), losses["NISS"].round(1).tolist()
+    ([0, 1, 2], [25.9, 26.6, 30.1])
     """
     t_start = time.perf_counter()
     started = _now()

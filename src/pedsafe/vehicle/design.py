@@ -319,6 +319,12 @@ class VehicleDesign:
         >>> d = VehicleDesign.from_mapping({**baseline().to_mapping(), "bonnet_angle_deg": 12})
         >>> round(d.bonnet_angle, 6)
         0.20944
+        >>> VehicleDesign.from_json(d.to_json()) == d
+        True
+        >>> VehicleDesign.from_mapping({**baseline().to_mapping(), "bonnet_angle_deg": 80})
+        Traceback (most recent call last):
+        ...
+        pedsafe.errors.InputError: bonnet_angle_deg: got 80; allowed: 9 to 19 deg (Table 9.1 v7)
         """
         sp = design_space()
         if not isinstance(mapping, Mapping):
