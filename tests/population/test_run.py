@@ -104,14 +104,13 @@ def test_rank_designs_uses_common_random_numbers(two_designs, ranking):
 
 
 def test_lateral_offset_moves_the_vehicle_centre_line():
-    from pedsafe.impact.run import _Run
+    from pedsafe.impact import ImpactRun
 
     with pytest.raises(InputError) as e:
         Scenario(lateral_offset_m=0.7)
     assert e.value.field == "lateral_offset_m"
     assert Scenario().lateral_offset_m == 0.0
-    run = _Run(baseline(), Scenario(speed_kph=25.0, end_time_s=0.02, lateral_offset_m=0.3))
-    run._setup()
+    run = ImpactRun(baseline(), Scenario(speed_kph=25.0, end_time_s=0.02, lateral_offset_m=0.3)).setup()
     assert run.contact.y_centre == -0.3  # pedestrian at +0.3 m from the centre line
 
 

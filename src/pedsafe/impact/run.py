@@ -134,6 +134,20 @@ def simulate(design: VehicleDesign, scenario: Scenario = DEFAULT_SCENARIO, *,
     InputError
         For an argument of the wrong type, or an ``edit_model`` that returns a value (a bad
         run is a failed result, not an error).
+
+    Examples
+    --------
+    The baseline front end at 40 km/h, 200 ms (a fraction of a second of stepping; the first
+    call in a process also builds the contact library and settles the pedestrian):
+
+    >>> import pedsafe
+    >>> r = pedsafe.simulate(pedsafe.baseline(), pedsafe.Scenario(speed_kph=40.0))
+    >>> r.status, r.summary["first_contact_region"], r.summary["head_impact_region"]
+    ('ok', 'bumper', 'windscreen')
+    >>> round(r.summary["head_impact_time_s"], 3), round(r.summary["head_impact_speed_mps"], 1)
+    (0.118, 10.6)
+    >>> r.channels["head_acc_x"].unit, r.channels["head_acc_x"].values.size
+    ('m/s^2', 2001)
     """
     return ImpactRun(design, scenario, edit_model=edit_model, observer=observer, tissue=tissue,
                      law=law).execute()
@@ -549,7 +563,6 @@ class ImpactRun:
         self._stepped = False
         return self
 
-    _setup = setup  # the former private name, for callers not yet moved to setup()
 
     # -- step and record ----------------------------------------------------------------------
     def execute(self) -> ImpactResult:
@@ -767,7 +780,6 @@ class ImpactRun:
 
 
 #: The former private name of :class:`ImpactRun`, for callers not yet moved to it.
-_Run = ImpactRun
 
 #: Body parts of the contact sequence (summary ``first_contact_by_part_s``): geom-name prefixes
 #: of the pedestrian (pedsafe.pedestrian naming); the order of the PMHS sequence (pelvis,
