@@ -1,7 +1,9 @@
-"""``pedsafe validate`` through typer's CliRunner, on tiny fake modes (independent of the families)."""
+"""``pedsafe validate`` through typer's CliRunner, on a table of tiny fake modes (independent of the
+families) beside the real reconstruction and whole-body rows."""
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import json
 from pathlib import Path
@@ -13,7 +15,7 @@ from typer.testing import CliRunner
 
 from pedsafe.cli import validate as validate_cli
 from pedsafe.validation import report as report_mod
-from pedsafe.validation.modes import ModeSpec
+from pedsafe.validation.modes import COMPONENT, ModeSpec, mode
 from pedsafe.validation.reference import ModeResult, Reference, compare
 
 _X = np.linspace(0.0, 0.02, 201)  # s
@@ -37,16 +39,16 @@ def _raising_mode():
 
 
 FAKE = (
-    ModeSpec("HeadF_Melvin_2p0mps", "head", "trunk", _ok_mode, "fake identical corridor"),
-    ModeSpec("Fake_Failed", "thigh", "limbs", _failed_mode, "fake failure"),
-    ModeSpec("Fake_Raises", "neck", "neck", _raising_mode, "fake exception"),
+    ModeSpec("HeadF_Melvin_2p0mps", COMPONENT, "trunk", "head", _ok_mode, "fake identical corridor"),
+    ModeSpec("Fake_Failed", COMPONENT, "limbs", "thigh", _failed_mode, "fake failure"),
+    ModeSpec("Fake_Raises", COMPONENT, "neck", "neck", _raising_mode, "fake exception"),
 )
+REAL = (mode("forman2015"), mode("wholebody"))
 
 
 @pytest.fixture()
 def app(monkeypatch):
-    monkeypatch.setattr(report_mod, "component_modes", lambda: FAKE)
-    monkeypatch.setattr(report_mod, "missing_families", lambda: ("thorax",))
+    monkeypatch.setattr(report_mod, "MODES", FAKE + REAL)
     a = typer.Typer()
     validate_cli.register(a)
 
@@ -72,9 +74,9 @@ def test_report_written_and_failure_exits_nonzero(app, tmp_path):
     assert sig["inside_corridor"] == pytest.approx(1.0)
     assert (sig["seed_uvaped"], sig["seed_tnoped"]) == (0.63, 0.63)  # seed Table 6.2
     assert results["average_iso"] == pytest.approx(1.0) and results["rated_modes"] == 1
-    assert results["not_built"] == ["thorax"] and results["wholebody"] is None
+    assert results["not_built"] == [] and results["wholebody"] is None
     text = (out / "report.md").read_text()
-    assert "Families not built:** thorax" in text
+    assert "**Failed:** Fake_Failed, Fake_Raises" in text
     assert "| HeadF_Melvin_2p0mps | head | ok | ImpactFvsT | corridor | 1.00 |" in text
     assert "Fake_Raises failed:** raised RuntimeError: boom" in text
     assert (out / "figures" / "HeadF_Melvin_2p0mps.png").stat().st_size > 1000
@@ -97,11 +99,11 @@ def test_unknown_mode_is_an_input_error(app, tmp_path):
     assert "--modes" in res.stderr and "Nope" in res.stderr and "HeadF_Melvin_2p0mps" in res.stderr
 
 
-def test_wholebody_section_with_a_short_run(monkeypatch, tmp_path):
+def test_wholebody_section_with_a_short_run(tmp_path):
     # the whole-body section from a real (short) run; HIC36 needs a record of >= 36 ms
-    monkeypatch.setattr(report_mod, "component_modes", lambda: FAKE[:1])
-    monkeypatch.setattr(report_mod, "missing_families", lambda: ())
-    run = report_mod.run_validation(wholebody=True, wholebody_kwargs={"end_time_s": 0.04})
+    run = report_mod.run_validation(FAKE[:1] + REAL[1:], wholebody=True,
+                                    wholebody_kwargs={"end_time_s": 0.04})
+    assert [o.spec.name for o in run.outcomes] == ["HeadF_Melvin_2p0mps", "wholebody"]
     results = report_mod.write_report(run, tmp_path, figures=True)
     assert results["wholebody"]["status"] == "ok"
     text = (tmp_path / "report.md").read_text()
@@ -118,8 +120,7 @@ def test_wholebody_section_with_a_short_run(monkeypatch, tmp_path):
 
 
 def test_script_regenerates_a_report(monkeypatch, tmp_path):
-    monkeypatch.setattr(report_mod, "component_modes", lambda: FAKE[:1])
-    monkeypatch.setattr(report_mod, "missing_families", lambda: ())
+    monkeypatch.setattr(report_mod, "MODES", FAKE[:1])
     path = Path(__file__).resolve().parents[2] / "scripts" / "validation_report.py"
     spec = importlib.util.spec_from_file_location("validation_report_script", path)
     script = importlib.util.module_from_spec(spec)
@@ -132,7 +133,8 @@ def test_forman2015_mode_is_selectable_and_written(app, monkeypatch, tmp_path):
     import pedsafe.validation.forman2015 as forman
 
     one = forman.run_forman2015
-    monkeypatch.setattr(forman, "run_forman2015", lambda: one(subjects=["V2370"]))
+    row = dataclasses.replace(mode("forman2015"), rig=lambda: one(subjects=["V2370"]))
+    monkeypatch.setattr(report_mod, "MODES", FAKE + (row, mode("wholebody")))
     out = tmp_path / "val"
     res = CliRunner().invoke(app, ["validate", "--out", str(out), "--skip-wholebody",
                                    "--modes", "forman2015", "--json"])

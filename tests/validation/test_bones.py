@@ -13,7 +13,7 @@ import pytest
 from pedsafe.errors import InputError
 from pedsafe.pedestrian.model import FRACTURE_MOMENT, WOBBLE_FRACTION
 from pedsafe.validation import bones, limbs
-from pedsafe.validation.modes import component_modes
+from pedsafe.validation.modes import modes_of
 from pedsafe.validation.reference import load_references
 
 DATA = resources.files("pedsafe") / "data" / "validation"
@@ -204,7 +204,7 @@ def test_shaft_bending_rejects_bad_arguments():
 
 
 def test_modes_are_registered():
-    names = {m.name: m for m in component_modes(("bones",))}
+    names = {m.name: m for m in modes_of("bones")}
     assert set(names) == {"FemurAP_Ivarsson2009_Mid_1p5mps", "TibiaL_Harden2021_4pt_6mps"}
 
 

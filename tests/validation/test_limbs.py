@@ -13,6 +13,7 @@ import pytest
 from pedsafe.errors import InputError
 from pedsafe.pedestrian import FIFTY_MALE, Anthropometry
 from pedsafe.validation import limbs
+from pedsafe.validation.modes import modes_of
 from pedsafe.validation.reference import load_references
 
 STATIC_CASES = [("femur", "mid"), ("femur", "distal"), ("tibia", "proximal")]
@@ -134,7 +135,7 @@ def test_rig_is_the_pedestrian_bone():
 
 def test_reference_peaks_are_the_stated_derivation():
     refs = [r for r in load_references() if "Kerrigan" in r.mode]
-    modes = {m.name: m for m in limbs.MODES}
+    modes = {m.name: m for m in modes_of("limbs")}
     assert {r.mode for r in refs} == set(modes)
     setup = {"ThighL_Kerrigan_Mid_1p5mps": ("femur", "mid"),
              "ThighL_Kerrigan_Dist_1p5mps": ("femur", "distal"),
@@ -158,17 +159,17 @@ def test_modes_cover_seed_table_6_2():
     path = resources.files("pedsafe") / "data" / "validation" / "seed_table_6_2.csv"
     table = pd.read_csv(str(path), comment="#")
     kerrigan = table[table["mode"].str.contains("Kerrigan")]
-    assert set(kerrigan["mode"]) == {m.name for m in limbs.MODES}
+    assert set(kerrigan["mode"]) == {m.name for m in modes_of("limbs")}
     force_signals = set(kerrigan["signal"]) - {"ProxCupAngvsT", "DistCupAngvsT"}
     refs = {(r.mode, r.signal) for r in load_references() if "Kerrigan" in r.mode}
     for mode, signal in zip(kerrigan["mode"], kerrigan["signal"], strict=True):
         if signal in force_signals:
             assert (mode, signal) in refs
-    assert all(m.family == "limbs" and m.region in ("thigh", "leg") for m in limbs.MODES)
+    assert all(m.family == "limbs" and m.region in ("thigh", "leg") for m in modes_of("limbs"))
 
 
 def test_mode_run_reports_failure_time_and_peak_errors():
-    res = limbs.run_legl_kerrigan_mid_1p5mps()
+    res = limbs.run_mode("LegL_Kerrigan_Mid_1p5mps")
     assert res.status == "ok", res.reason
     extra = {n: v for n, v, _ in res.extra}
     # elastic bone: time to the failure moment is ram travel / speed, at least the
@@ -213,9 +214,9 @@ def test_run_functions_reject_bad_arguments():
     with pytest.raises(InputError):
         limbs.failure_loads(100.0, 0.5, 0.6)
     with pytest.raises(InputError):
-        limbs.run_thighl_kerrigan_mid_1p5mps(time_step_s=-1.0)
+        limbs.run_mode("ThighL_Kerrigan_Mid_1p5mps", time_step_s=-1.0)
     with pytest.raises(InputError):
-        limbs.run_thighl_kerrigan_dist_1p5mps(anthropometry=None)
+        limbs.run_mode("ThighL_Kerrigan_Dist_1p5mps", anthropometry=None)
 
 
 def test_scaled_anthropometry_changes_span():
@@ -227,8 +228,8 @@ def test_scaled_anthropometry_changes_span():
 
 def test_mode_uses_given_references_and_rejects_bad_ones():
     mine = [r for r in load_references() if r.mode == "LegL_Kerrigan_Prox_1p5mps"][:1]
-    res = limbs.run_legl_kerrigan_prox_1p5mps(references=mine)
+    res = limbs.run_mode("LegL_Kerrigan_Prox_1p5mps", references=mine)
     assert [c.reference for c in res.comparisons] == mine
     assert "20 kg ram at a constant 1.5 m/s" in res.setup
     with pytest.raises(InputError):
-        limbs.run_legl_kerrigan_prox_1p5mps(references=["ImpactFvsT"])
+        limbs.run_mode("LegL_Kerrigan_Prox_1p5mps", references=["ImpactFvsT"])

@@ -1,87 +1,124 @@
-"""The mode registry (pedsafe.validation.modes) and the seed Table 6.2 transcription."""
+"""The table of validation modes (pedsafe.validation.modes) and the seed Table 6.2 transcription."""
 
 from __future__ import annotations
 
-import importlib.util
+from importlib import resources
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from pedsafe.errors import InputError
-from pedsafe.validation import modes as modes_mod
-from pedsafe.validation.modes import FAMILIES, ModeSpec, component_modes, missing_families
-from pedsafe.validation.reference import ModeResult
+from pedsafe.validation import forman2015, thorax, wholebody
+from pedsafe.validation.modes import (
+    COLUMNS,
+    COMPONENT,
+    FAMILIES,
+    MODES,
+    RECONSTRUCTION,
+    RIGS,
+    RUNS_OK,
+    WHOLE_BODY,
+    ModeSpec,
+    load_modes,
+    mode,
+    modes_of,
+    run_mode,
+)
+from pedsafe.validation.reference import ModeResult, load_references
 from pedsafe.validation.report import seed_table_6_2
 
+DATA = resources.files("pedsafe") / "data" / "validation"
 
-def _run():
-    return ModeResult("X", "thigh", "ok")
+
+def _run(name="X"):
+    return ModeResult(name, "thigh", "ok")
 
 
 def test_modespec_validates_its_fields():
-    spec = ModeSpec("ThighL_Kerrigan_Mid_1p5mps", "thigh", "limbs", _run, "three-point bending")
-    assert spec.run().status == "ok"
-    with pytest.raises(InputError, match="name"):
-        ModeSpec("bad name", "thigh", "limbs", _run, "")
-    with pytest.raises(InputError, match="name"):
-        ModeSpec("1abc", "thigh", "limbs", _run, "")
-    with pytest.raises(InputError, match="region"):
-        ModeSpec("A", " ", "limbs", _run, "")
+    spec = ModeSpec("ThighL_Kerrigan_Mid_1p5mps", COMPONENT, "limbs", "thigh", _run,
+                    "three-point bending", rig_takes_mode=True)
+    assert spec.run().mode == "ThighL_Kerrigan_Mid_1p5mps"  # the rig is given the name
+    assert spec.passed(spec.run()) and not spec.passed(ModeResult("X", "thigh", "failed", "NaN"))
+    assert ModeSpec("A", COMPONENT, "limbs", "thigh", _run, "").run().mode == "X"
+    good = dict(name="A", kind=COMPONENT, family="limbs", region="thigh", rig=_run,
+                description="")
+    for field, value in (("name", "bad name"), ("name", "1abc"), ("kind", "sled"),
+                         ("region", " "), ("family", ""), ("rig", 3), ("description", None),
+                         ("source", 1.0), ("signals", ["FvsT"]), ("reference", "a.csv"),
+                         ("pass_rule", "runs_ok")):
+        with pytest.raises(InputError, match=field):
+            ModeSpec(**{**good, field: value})
+
+
+def test_table_names_kinds_and_families():
+    names = [m.name for m in MODES]
+    assert len(names) == len(set(names)) == 24
+    assert [m.kind for m in MODES].count(COMPONENT) == 22
+    assert mode("forman2015").kind == RECONSTRUCTION and mode("forman2015").rig is forman2015.run_forman2015
+    assert mode("wholebody").kind == WHOLE_BODY and mode("wholebody").rig is wholebody.run_wholebody
+    assert FAMILIES == ("limbs", "bones", "thorax", "trunk", "neck", "neck_lateral")
+    assert all(m.pass_rule is RUNS_OK for m in MODES if m.kind == COMPONENT)
+    # every component mode name but the bones' and the lateral neck's is a seed Table 6.2 mode
+    seed = set(seed_table_6_2()["mode"])
+    assert {m.name for m in MODES if m.kind == COMPONENT} - seed == {
+        "FemurAP_Ivarsson2009_Mid_1p5mps", "TibiaL_Harden2021_4pt_6mps",
+        "NeckF_NBDL_15g", "NeckL_EuroSID1_Pendulum_3p4mps"}
+
+
+def test_rated_signals_and_reference_files_are_those_of_the_data():
+    refs = load_references()
+    for m in MODES:
+        assert m.source.strip(), m.name
+        for f in m.reference:
+            assert DATA.joinpath(f).is_file(), (m.name, f)
+        if m.kind != COMPONENT:
+            continue
+        mine = [r for r in refs if r.mode == m.name]
+        assert sorted(m.signals) == sorted(r.signal for r in mine), m.name
+        if mine:  # the index file named is the one the targets are read from
+            index = pd.read_csv(str(DATA.joinpath(m.reference[0])), comment="#")
+            assert m.name in set(index["mode"]), m.name
+        else:
+            assert m.reference == () and "no public target" in m.source, m.name
+
+
+def test_lookup_and_runner():
+    assert [m.name for m in modes_of("thorax")] == list(thorax.MODE_NAMES)
+    with pytest.raises(InputError, match="mode"):
+        mode("ThoraxF_Kroell_9p9mps")
     with pytest.raises(InputError, match="family"):
-        ModeSpec("A", "thigh", "", _run, "")
-    with pytest.raises(InputError, match="run"):
-        ModeSpec("A", "thigh", "limbs", 3, "")
-    with pytest.raises(InputError, match="description"):
-        ModeSpec("A", "thigh", "limbs", _run, None)
+        modes_of("spine")
+    with pytest.raises(InputError, match="mode"):  # checked before any rig runs
+        run_mode("Nope")
+    # the runner passes its options to the rig (a bad one is the rig's input error)
+    with pytest.raises(InputError, match="references"):
+        run_mode("ThoraxF_Kroell_4p3mps", references=["not a reference"])
 
 
-def test_component_modes_of_the_tree_are_unique_modespecs():
-    specs = component_modes()
-    assert all(isinstance(s, ModeSpec) for s in specs)
-    names = [s.name for s in specs]
-    assert len(names) == len(set(names))
-    missing = missing_families()
-    for fam in FAMILIES:  # a family is either importable or listed as not built, never both
-        exists = importlib.util.find_spec(f"pedsafe.validation.{fam}") is not None
-        assert exists != (fam in missing)
+def test_table_file_errors_name_the_row(tmp_path):
+    text = DATA.joinpath("modes.csv").read_text()
+    lines = [ln for ln in text.splitlines() if not ln.startswith("#")]
+    header, first = lines[0], lines[1]
+    assert tuple(header.split(",")) == COLUMNS
 
+    def table(*rows, cols=header):
+        path = tmp_path / "modes.csv"
+        path.write_text("\n".join((cols,) + rows) + "\n")
+        return path
 
-def test_unknown_family_is_refused():
-    with pytest.raises(InputError, match="families"):
-        component_modes(("wholebody",))
-
-
-def test_only_an_absent_family_module_is_skipped(monkeypatch):
-    real = importlib.import_module
-
-    def fake(name, *a, **k):
-        if name == "pedsafe.validation.neck":
-            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
-        if name == "pedsafe.validation.thorax":
-            # an existing module whose own import fails: must be raised, not hidden
-            raise ModuleNotFoundError("No module named 'not_installed'", name="not_installed")
-        return real(name, *a, **k)
-
-    monkeypatch.setattr(modes_mod.importlib, "import_module", fake)
-    assert missing_families(("neck",)) == ("neck",)
-    assert component_modes(("neck",)) == ()
-    with pytest.raises(ModuleNotFoundError, match="not_installed"):
-        component_modes(("thorax",))
-
-
-def test_bad_modes_constant_and_duplicate_names(monkeypatch):
-    spec = ModeSpec("Same", "thigh", "limbs", _run, "")
-    monkeypatch.setattr(modes_mod, "_family_modes", lambda fam: (spec,))
-    with pytest.raises(InputError, match="unique"):
-        component_modes(("limbs", "thorax"))
-
-    class Fake:
-        MODES = [spec]  # a list, not a tuple
-
-    monkeypatch.undo()
-    monkeypatch.setattr(modes_mod, "_family_module", lambda fam: Fake)
-    with pytest.raises(InputError, match="MODES"):
-        component_modes(("limbs",))
+    assert load_modes(table(first)) == MODES[:1]
+    with pytest.raises(InputError, match="row 3 rig"):
+        load_modes(table(first, first.replace("limbs.run_mode", "limbs.run_all")))
+    with pytest.raises(InputError, match="row 2 pass_rule"):
+        load_modes(table(first.replace("runs_ok", "looks_ok")))
+    with pytest.raises(InputError, match="row 3 name"):
+        load_modes(table(first, first))
+    with pytest.raises(InputError, match="kind"):
+        load_modes(table(first.replace(",component,", ",sled,")))
+    with pytest.raises(InputError, match="columns"):
+        load_modes(table(first, cols=header.replace("pass_rule", "rule")))
+    assert set(RIGS) >= {"limbs.run_mode", "wholebody.run_wholebody"}
 
 
 # --- seed Table 6.2 ----------------------------------------------------------------------------
@@ -105,16 +142,16 @@ def test_seed_table_6_2_rows_as_printed():
     assert (r.tnoped, r.uvaped) == (0.42, 0.76)
     assert set(t["body_region"]) == {"Head", "Shoulder", "Thorax", "Abdomen", "Pelvis", "Thigh", "Leg"}
     for name in t["mode"]:  # every seed mode name is a valid ModeSpec name
-        ModeSpec(name, "r", "f", _run, "")
+        ModeSpec(name, COMPONENT, "f", "r", _run, "")
 
 
 def test_seed_table_6_2_mode_averages_are_the_means_of_their_signals():
     # the printed "average per test mode" is the mean of the printed per-signal scores, to the
     # printed two decimals: a check of the transcription of every row
     t = seed_table_6_2()
-    for mode, g in t.groupby("mode"):
+    for name, g in t.groupby("mode"):
         printed = g.dropna(subset=["uvaped_mode_average"])
-        assert len(printed) == 1, mode
+        assert len(printed) == 1, name
         for col in ("tnoped", "uvaped"):
-            assert abs(g[col].mean() - printed[f"{col}_mode_average"].iloc[0]) <= 0.0051, (mode, col)
+            assert abs(g[col].mean() - printed[f"{col}_mode_average"].iloc[0]) <= 0.0051, (name, col)
     assert np.all((t[["tnoped", "uvaped"]] >= 0) & (t[["tnoped", "uvaped"]] <= 1))

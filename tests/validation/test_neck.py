@@ -10,7 +10,7 @@ import pytest
 from pedsafe.errors import InputError
 from pedsafe.pedestrian.joints import GRAVITY, joint_classes
 from pedsafe.validation import neck
-from pedsafe.validation.modes import ModeSpec
+from pedsafe.validation.modes import ModeSpec, modes_of
 from pedsafe.validation.reference import load_references
 
 
@@ -157,8 +157,7 @@ def test_error_paths(rig):
 
 
 def test_modes_registry():
-    assert len(neck.MODES) == 1
-    spec = neck.MODES[0]
+    (spec,) = modes_of("neck")
     assert isinstance(spec, ModeSpec) and spec.name == neck.MODE_FRONTAL
     assert spec.family == "neck" and spec.region == "neck"
 

@@ -9,7 +9,7 @@ import pytest
 from pedsafe.errors import InputError
 from pedsafe.pedestrian.joints import GRAVITY, joint_classes
 from pedsafe.validation import neck_lateral as nl
-from pedsafe.validation.modes import ModeSpec
+from pedsafe.validation.modes import ModeSpec, modes_of
 from pedsafe.validation.neck import T1Pulse, build_neck_rig
 from pedsafe.validation.reference import load_references
 
@@ -132,7 +132,7 @@ def test_references_are_the_r95_window():
 
 
 def test_mode_runs_and_is_registered():
-    (spec,) = nl.MODES
+    (spec,) = modes_of("neck_lateral")
     assert isinstance(spec, ModeSpec) and spec.family == "neck_lateral"
     res = spec.run()
     assert res.status == "ok"

@@ -9,15 +9,13 @@ import pytest
 
 from pedsafe.errors import InputError
 from pedsafe.pedestrian import FIFTH_FEMALE
-from pedsafe.validation.modes import ModeSpec
+from pedsafe.validation.modes import ModeSpec, modes_of
 from pedsafe.validation.reference import Reference, load_references
 from pedsafe.validation.thorax import (
     MODE_NAMES,
-    MODES,
     VIANO_BELOW_MIDSTERNUM_M,
     mode_setup,
     run_mode,
-    run_thoraxf_kroell_4p3mps,
 )
 
 
@@ -25,8 +23,9 @@ def test_mode_names_are_seed_table_6_2_names():
     table = pd.read_csv(resources.files("pedsafe") / "data" / "validation" / "seed_table_6_2.csv",
                         comment="#")
     assert set(MODE_NAMES) <= set(table["mode"])
-    assert all(isinstance(m, ModeSpec) and m.family == "thorax" for m in MODES)
-    assert tuple(m.name for m in MODES) == MODE_NAMES
+    rows = modes_of("thorax")
+    assert all(isinstance(m, ModeSpec) and m.rig is run_mode for m in rows)
+    assert tuple(m.name for m in rows) == MODE_NAMES
 
 
 def test_viano_blow_is_30_deg_off_lateral_through_the_torso_centre():
@@ -59,7 +58,7 @@ def test_bad_mode_raises():
 
 @pytest.fixture(scope="module")
 def kroell_low():
-    return run_thoraxf_kroell_4p3mps()
+    return run_mode("ThoraxF_Kroell_4p3mps")
 
 
 def test_kroell_run_obeys_momentum_bounds(kroell_low):

@@ -14,7 +14,7 @@ import pytest
 from pedsafe.errors import InputError
 from pedsafe.pedestrian import DEFAULT_STANCE, FIFTH_FEMALE, FIFTY_MALE, build
 from pedsafe.validation import trunk
-from pedsafe.validation.modes import ModeSpec
+from pedsafe.validation.modes import ModeSpec, modes_of
 from pedsafe.validation.reference import Reference, load_references
 from pedsafe.validation.rig import PendulumRecord
 
@@ -42,9 +42,9 @@ def test_modes_are_the_seed_table_6_2_trunk_and_head_modes():
         rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))
     seed = {r["mode"] for r in rows if r["body_region"] in ("Abdomen", "Pelvis")
             or r["mode"].startswith("HeadF_Melvin")}
-    assert {m.name for m in trunk.MODES} == seed
-    assert all(isinstance(m, ModeSpec) and m.family == "trunk" for m in trunk.MODES)
-    regions = {m.name: m.region for m in trunk.MODES}
+    assert {m.name for m in modes_of("trunk")} == seed
+    assert all(isinstance(m, ModeSpec) and m.family == "trunk" for m in modes_of("trunk"))
+    regions = {m.name: m.region for m in modes_of("trunk")}
     assert regions["AbdomenF_Cavanaugh_6p1mps"] == "abdomen"
     assert regions["PelvisL_Viano_9p8mps"] == "pelvis"
     assert regions["HeadF_Melvin_2p0mps"] == "head"
@@ -326,7 +326,7 @@ def test_a_supplied_reference_of_the_mode_is_compared():
                      x_unit="s", y_name="force", y_unit="N", source="synthetic", peak=5000.0)
     other = Reference(mode="PelvisL_Viano_5p2mps", signal="FvsT", kind="peak", x_name="time",
                       x_unit="s", y_name="force", y_unit="N", source="synthetic", peak=1.0)
-    r = trunk.run_abdomenl_viano_4p8mps(references=[curve, peak, other])
+    r = trunk.run_mode("AbdomenL_Viano_4p8mps", references=[curve, peak, other])
     assert len(r.comparisons) == 2
     c_curve, c_peak = r.comparisons
     assert c_curve.rating is not None and 0.0 <= c_curve.rating.total <= 1.0
@@ -340,15 +340,15 @@ def test_bad_arguments_raise_input_error():
     with pytest.raises(InputError, match="mode"):
         trunk.mode_setup("AbdomenF_Nobody_1p0mps")
     with pytest.raises(InputError, match="anthropometry"):
-        trunk.run_headf_melvin_2p0mps(anthropometry="50M")
+        trunk.run_mode("HeadF_Melvin_2p0mps", anthropometry="50M")
     with pytest.raises(InputError, match="references"):
-        trunk.run_headf_melvin_2p0mps(references="refs.csv")
+        trunk.run_mode("HeadF_Melvin_2p0mps", references="refs.csv")
     with pytest.raises(InputError, match="references"):
-        trunk.run_headf_melvin_2p0mps(references=[1.0])
+        trunk.run_mode("HeadF_Melvin_2p0mps", references=[1.0])
     with pytest.raises(InputError, match="time_step_s"):
-        trunk.run_headf_melvin_2p0mps(time_step_s=0.0)
+        trunk.run_mode("HeadF_Melvin_2p0mps", time_step_s=0.0)
     with pytest.raises(InputError, match="record_rate_hz"):
-        trunk.run_headf_melvin_2p0mps(time_step_s=3e-5)
+        trunk.run_mode("HeadF_Melvin_2p0mps", time_step_s=3e-5)
 
 
 def test_a_failed_rig_run_is_reported_not_raised(monkeypatch):
@@ -362,5 +362,5 @@ def test_a_failed_rig_run_is_reported_not_raised(monkeypatch):
                               warnings=1, status="failed", reason="MuJoCo warning")
 
     monkeypatch.setattr(trunk, "impact_test", failed)
-    r = trunk.run_pelvisl_viano_5p2mps(references=())
+    r = trunk.run_mode("PelvisL_Viano_5p2mps", references=())
     assert r.status == "failed" and "MuJoCo warning" in r.reason and r.comparisons == ()

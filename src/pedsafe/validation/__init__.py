@@ -2,11 +2,12 @@
 
 :func:`iso18571` rates a test (model) time history against a reference (test-rig) time history
 with the ISO/TS 18571:2014 corridor, phase, magnitude and slope scores and their weighted total;
-the equation record is ``docs/equations/iso18571.md``.
+the equation record is ``docs/equations/iso18571.md``. :data:`MODES` is the table of validation
+modes and :func:`run_mode` runs any of them (``pedsafe.validation.modes``).
 """
 
 from .iso18571 import Rating, grade_of, iso18571
-from .modes import FAMILIES, ModeSpec, component_modes, missing_families
+from .modes import FAMILIES, MODES, ModeSpec, mode, run_mode
 
 __all__ = ["Rating", "grade_of", "iso18571",
-           "FAMILIES", "ModeSpec", "component_modes", "missing_families"]
+           "FAMILIES", "MODES", "ModeSpec", "mode", "run_mode"]

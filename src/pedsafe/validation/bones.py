@@ -59,7 +59,6 @@ from .limbs import (
     _step_checked,
     build_rig,
 )
-from .modes import ModeSpec
 from .reference import ModeResult, Reference, compare, load_references
 
 __all__ = [
@@ -94,7 +93,6 @@ __all__ = [
     "contact_time",
     "mean_corridor",
     "shaft_bending",
-    "MODES",
     "run_femurap_ivarsson2009_mid_1p5mps",
     "run_tibial_harden2021_4pt_6mps",
 ]
@@ -760,13 +758,3 @@ def run_tibial_harden2021_4pt_6mps(*, anthropometry: Anthropometry = FIFTY_MALE,
              ("test_failure_moment_sd", float(m_test.std(ddof=1)), "N m")]
     return _result(_TIBIA_MODE, "leg", rec, setup, refs, {"ReactionFvsT": rec.reaction_force},
                    HARDEN_CONTACT_LEVEL_N, "tibia", "mid", extra)
-
-
-MODES: tuple[ModeSpec, ...] = (
-    ModeSpec(_FEMUR_MODE, "thigh", "bones", run_femurap_ivarsson2009_mid_1p5mps,
-             "Ivarsson et al. (2009) isolated femoral shaft, a-p/p-a 3-point bending at mid-span "
-             "through a foam pad, ~1.5 m/s, no axial preload (5 tests; SAFER HBM catalogue)"),
-    ModeSpec(_TIBIA_MODE, "leg", "bones", run_tibial_harden2021_4pt_6mps,
-             "Harden et al. (2021) isolated tibial shaft, latero-medial 4-point bending at 6 m/s, "
-             "summed support reaction (10 tests; SAFER HBM catalogue)"),
-)

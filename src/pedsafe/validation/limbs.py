@@ -52,7 +52,6 @@ import numpy as np
 from ..errors import InputError
 from ..pedestrian import FIFTY_MALE, Anthropometry, build
 from ..pedestrian.model import BONE_SITES, WOBBLE_SUFFIX
-from .modes import ModeSpec
 from .reference import ModeResult, Reference, compare, load_references
 
 __all__ = [
@@ -74,12 +73,8 @@ __all__ = [
     "three_point_bending",
     "static_bending",
     "failure_loads",
-    "MODES",
-    "run_thighl_kerrigan_mid_1p5mps",
-    "run_thighl_kerrigan_dist_1p5mps",
-    "run_legl_kerrigan_prox_1p5mps",
-    "run_legl_kerrigan_mid_1p5mps",
-    "run_legl_kerrigan_dist_1p5mps",
+    "MODE_NAMES",
+    "run_mode",
 ]
 
 #: Bones that can be tested: the pedsafe femur (thigh) and tibia (leg) piece chains.
@@ -874,6 +869,8 @@ _MODE_SETUP = {
     "LegL_Kerrigan_Mid_1p5mps": ("tibia", "mid", "leg"),
     "LegL_Kerrigan_Dist_1p5mps": ("tibia", "distal", "leg"),
 }
+#: The five Kerrigan modes of this rig, in report order.
+MODE_NAMES = tuple(_MODE_SETUP)
 _SETUP_TEXT = (
     "Isolated pedsafe {bone} of the {who} (left leg, {n} pieces, span {span:.4f} m between the "
     "{ends} joint centres, bending hinges k = EI/l_j as in the pedestrian), proximal end on a "
@@ -942,79 +939,23 @@ def _run_mode(name, anthropometry, time_step_s, references):
                       setup=setup, extra=tuple(extra))
 
 
-def _mode_runner(name):
-    def run(*, anthropometry: Anthropometry = FIFTY_MALE, time_step_s: float = 1e-4,
-            references=None) -> ModeResult:
-        if not isinstance(anthropometry, Anthropometry):
-            raise InputError("anthropometry", anthropometry, "a pedsafe.pedestrian.Anthropometry")
-        _check_step(time_step_s)
-        if references is not None:
-            references = tuple(references)
-            if not all(isinstance(r, Reference) for r in references):
-                raise InputError("references", "items that are not Reference",
-                                 "None or a sequence of pedsafe Reference objects")
-        return _run_mode(name, anthropometry, time_step_s, references)
-    return run
+def run_mode(mode: str, *, anthropometry: Anthropometry = FIFTY_MALE, time_step_s: float = 1e-4,
+             references=None) -> ModeResult:
+    """Run one Kerrigan lateral-bending mode (:data:`MODE_NAMES`, seed §6.8) on the rig of
+    :func:`three_point_bending` and compare it with its peaks.
 
-
-def run_thighl_kerrigan_mid_1p5mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                                   time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Thigh lateral three-point bending at mid-span, 1.5 m/s (Kerrigan 2008a; seed §6.8).
-
-    Parameters
-    ----------
-    anthropometry : Anthropometry, optional
-    time_step_s : float, optional
-        [s].
-    references : sequence of Reference, optional
-        Default: the bundled ``references_limbs.csv`` (via :func:`load_references`).
-
-    Returns
-    -------
-    ModeResult
+    ``references`` defaults to the bundled ``references_limbs.csv``; ``time_step_s`` is in s.
+    Returns a :class:`ModeResult` (``status="failed"`` with the reason on a numerical
+    failure); raises :class:`~pedsafe.errors.InputError` on a bad argument.
     """
-    return _mode_runner("ThighL_Kerrigan_Mid_1p5mps")(
-        anthropometry=anthropometry, time_step_s=time_step_s, references=references)
-
-
-def run_thighl_kerrigan_dist_1p5mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                                    time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Thigh lateral bending a third of the span from the distal end (see the mid mode)."""
-    return _mode_runner("ThighL_Kerrigan_Dist_1p5mps")(
-        anthropometry=anthropometry, time_step_s=time_step_s, references=references)
-
-
-def run_legl_kerrigan_prox_1p5mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                                  time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Leg lateral bending a third of the span from the proximal end (see the thigh mode)."""
-    return _mode_runner("LegL_Kerrigan_Prox_1p5mps")(
-        anthropometry=anthropometry, time_step_s=time_step_s, references=references)
-
-
-def run_legl_kerrigan_mid_1p5mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                                 time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Leg lateral bending at mid-span (see the thigh mode)."""
-    return _mode_runner("LegL_Kerrigan_Mid_1p5mps")(
-        anthropometry=anthropometry, time_step_s=time_step_s, references=references)
-
-
-def run_legl_kerrigan_dist_1p5mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                                  time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Leg lateral bending a third of the span from the distal end (see the thigh mode)."""
-    return _mode_runner("LegL_Kerrigan_Dist_1p5mps")(
-        anthropometry=anthropometry, time_step_s=time_step_s, references=references)
-
-
-_DESC = "Kerrigan (2008a) {what} lateral 3-point bending, ram 1.5 m/s at {where} (seed §6.8)"
-MODES: tuple[ModeSpec, ...] = (
-    ModeSpec("ThighL_Kerrigan_Mid_1p5mps", "thigh", "limbs", run_thighl_kerrigan_mid_1p5mps,
-             _DESC.format(what="thigh", where="mid-span")),
-    ModeSpec("ThighL_Kerrigan_Dist_1p5mps", "thigh", "limbs", run_thighl_kerrigan_dist_1p5mps,
-             _DESC.format(what="thigh", where="1/3 span from the distal end")),
-    ModeSpec("LegL_Kerrigan_Prox_1p5mps", "leg", "limbs", run_legl_kerrigan_prox_1p5mps,
-             _DESC.format(what="leg", where="1/3 span from the proximal end")),
-    ModeSpec("LegL_Kerrigan_Mid_1p5mps", "leg", "limbs", run_legl_kerrigan_mid_1p5mps,
-             _DESC.format(what="leg", where="mid-span")),
-    ModeSpec("LegL_Kerrigan_Dist_1p5mps", "leg", "limbs", run_legl_kerrigan_dist_1p5mps,
-             _DESC.format(what="leg", where="1/3 span from the distal end")),
-)
+    if mode not in _MODE_SETUP:
+        raise InputError("mode", mode, "one of " + ", ".join(MODE_NAMES))
+    if not isinstance(anthropometry, Anthropometry):
+        raise InputError("anthropometry", anthropometry, "a pedsafe.pedestrian.Anthropometry")
+    _check_step(time_step_s)
+    if references is not None:
+        references = tuple(references)
+        if not all(isinstance(r, Reference) for r in references):
+            raise InputError("references", "items that are not Reference",
+                             "None or a sequence of pedsafe Reference objects")
+    return _run_mode(mode, anthropometry, time_step_s, references)

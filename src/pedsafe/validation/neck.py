@@ -52,7 +52,6 @@ from ..pedestrian import FIFTY_MALE, Anthropometry, build
 from ..pedestrian.joints import GRAVITY
 from ..signals.filters import cfc_filter
 from ..units import to_si
-from .modes import ModeSpec
 from .reference import ModeResult, Reference, compare, load_references
 
 __all__ = [
@@ -75,7 +74,6 @@ __all__ = [
     "simulate_nbdl",
     "static_neck_moment",
     "run_neckf_nbdl_15g",
-    "MODES",
 ]
 
 #: Test-mode name (seed Table 6.2 style).
@@ -464,11 +462,3 @@ def run_neckf_nbdl_15g(*, anthropometry: Anthropometry = FIFTY_MALE,
                      ("head_acc_res_peak", float(np.max(rec.head_acc_res_mps2)), "m/s^2"))
     return ModeResult(MODE_FRONTAL, "neck", "ok", comparisons=tuple(comps), setup=setup,
                       extra=extra)
-
-
-MODES = (
-    ModeSpec(name=MODE_FRONTAL, region="neck", family="neck", run=run_neckf_nbdl_15g,
-             description="NBDL 15 g frontal volunteer sled (Ewing & Thomas 1972), body above "
-                         "T1 with the T1 pulse prescribed; head angle, acceleration, "
-                         "displacement vs the 7-subject mean"),
-)

@@ -57,7 +57,6 @@ from ..errors import InputError
 from ..pedestrian import FIFTY_MALE, Anthropometry
 from ..pedestrian.joints import GRAVITY
 from ..units import to_si
-from .modes import ModeSpec
 from .neck import (
     NECK_JOINTS,
     T1Pulse,
@@ -88,7 +87,6 @@ __all__ = [
     "static_lateral_moment",
     "window_check",
     "run_neckl_eurosid1_pendulum",
-    "MODES",
 ]
 
 #: Test-mode name (seed Table 6.2 style).
@@ -409,12 +407,3 @@ def run_neckl_eurosid1_pendulum(*, anthropometry: Anthropometry = FIFTY_MALE,
               float(w["disp_lateral_ok"] and w["disp_vertical_ok"]), "1"))
     return ModeResult(MODE_LATERAL, "neck", "ok", comparisons=tuple(comps), setup=setup,
                       extra=extra)
-
-
-MODES = (
-    ModeSpec(name=MODE_LATERAL, region="neck", family="neck_lateral",
-             run=run_neckl_eurosid1_pendulum,
-             description="EuroSID-1 neck pendulum certification (UN R95, 3.4 m/s, 3.9 kg "
-                         "headform) as a labelled dummy stand-in for human lateral bending; "
-                         "peak headform angle and CG displacements vs the window"),
-)

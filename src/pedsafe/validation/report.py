@@ -30,8 +30,20 @@ import pandas as pd
 from ..errors import InputError
 from ..provenance import Provenance, provenance
 from ..units import to_si
-from .modes import FAMILIES, ModeSpec, component_modes, missing_families
+from .forman2015 import (
+    ACCEPT_HEAD_IMPACT_TIME_S,
+    ACCEPT_WAD_M,
+    HEAD_IMPACT_TIME_RANGE_S,
+    WAD_RANGE_M,
+)
+from .modes import COMPONENT, FAMILIES, KINDS, MODES, WHOLE_BODY, ModeSpec
 from .reference import ModeResult
+from .wholebody import (
+    HEAD_IMPACT_TIME_TOLERANCE_S,
+    PMHS_HEAD_IMPACT_TIME_S,
+    PMHS_SUBJECTS,
+    seed_iso_table,
+)
 
 __all__ = [
     "ISO_TARGET",
@@ -48,14 +60,18 @@ ISO_TARGET = 0.70
 _FIG_DIR = "figures"
 _FIG_DPI = 110  # overlay PNG resolution, dots per inch (readable at ~800 px wide)
 _G = float(to_si(1.0, "g")[0])  # standard gravity, m/s^2 (pedsafe.units), for plots in g
+#: Names of the Forman 2015 reconstruction and of the whole-body buck test in
+#: :data:`~pedsafe.validation.modes.MODES` and ``results.json`` (each has its report section).
+FORMAN_MODE = "forman2015"
+WHOLEBODY_MODE = "wholebody"
 
 
 @dataclass(frozen=True, eq=False)
 class ModeOutcome:
-    """One mode run: its spec, its result and the wall time it took (s)."""
+    """One mode run: its row, the rig's result and the wall time it took (s)."""
 
     spec: ModeSpec
-    result: ModeResult
+    result: object
     wall_s: float
 
 
@@ -65,37 +81,48 @@ class ValidationRun:
 
     Attributes
     ----------
-    modes : tuple of ModeOutcome
-    not_built : tuple of str
-        Family modules that do not exist (yet).
-    wholebody : WholeBodyResult or None
-        None when skipped.
+    outcomes : tuple of ModeOutcome
+        Every mode run, in table order (component, reconstruction and whole-body rows).
     wall_s : float
+    selected : tuple of str
+        The ``--modes`` names asked for (empty for every mode).
     provenance : Provenance
         Versions and git commit of the process, read when the run started.
     """
 
-    modes: tuple[ModeOutcome, ...]
-    not_built: tuple[str, ...] = ()
-    wholebody: object = None
+    outcomes: tuple[ModeOutcome, ...]
     wall_s: float = 0.0
     selected: tuple[str, ...] = field(default=())
     provenance: Provenance = field(default_factory=provenance)
-    forman2015: object = None
+
+    @property
+    def modes(self) -> tuple[ModeOutcome, ...]:
+        """The component-mode outcomes, in table order."""
+        return tuple(o for o in self.outcomes if o.spec.kind == COMPONENT)
+
+    @property
+    def wholebody(self):
+        """The whole-body result (:class:`~pedsafe.validation.wholebody.WholeBodyResult`), or
+        None when skipped."""
+        return self._result(WHOLEBODY_MODE)
+
+    @property
+    def forman2015(self):
+        """The Forman 2015 reconstruction
+        (:class:`~pedsafe.validation.forman2015.ReconstructionResult`), or None when not run."""
+        return self._result(FORMAN_MODE)
+
+    def _result(self, name):
+        return next((o.result for o in self.outcomes if o.spec.name == name), None)
 
     @property
     def failed(self) -> tuple[str, ...]:
-        """Names of the modes (and ``"wholebody"``) with status failed."""
-        out = [m.spec.name for m in self.modes if m.result.status != "ok"]
-        if self.wholebody is not None and self.wholebody.status != "ok":
-            out.append("wholebody")
-        if self.forman2015 is not None and any(r.status != "ok" for r in self.forman2015.subjects):
-            out.append(FORMAN_MODE)
-        return tuple(out)
+        """Names of the modes whose result fails their pass rule, by kind (component modes,
+        the whole body, the reconstruction)."""
+        failed = [o for o in self.outcomes if not o.spec.passed(o.result)]
+        return tuple(o.spec.name for o in sorted(failed, key=lambda o: KINDS.index(o.spec.kind)))
 
 
-#: Name of the Forman 2015 reconstruction in ``--modes`` and ``results.json``.
-FORMAN_MODE = "forman2015"
 
 
 def seed_table_6_2() -> pd.DataFrame:
@@ -106,60 +133,56 @@ def seed_table_6_2() -> pd.DataFrame:
 
 def run_validation(modes: Sequence[ModeSpec] | None = None, *, names: Sequence[str] | None = None,
                    wholebody: bool = True, wholebody_kwargs: dict | None = None) -> ValidationRun:
-    """Run the component modes and the whole-body test.
+    """Run a selection of the validation modes, each with :meth:`ModeSpec.run`.
 
     Parameters
     ----------
     modes : sequence of ModeSpec, optional
-        Default :func:`component_modes` (every built family).
+        The table to run from (default :data:`~pedsafe.validation.modes.MODES`).
     names : sequence of str, optional
-        Run only these mode names (each must be one of ``modes``).
+        Run only the component and reconstruction rows of these names (each must be one of
+        them); default every one.
     wholebody : bool
-        Run the whole-body buck test.
+        Run the whole-body rows (``--skip-wholebody`` turns them off; ``names`` does not
+        select them).
     wholebody_kwargs : dict, optional
-        Keyword arguments of :func:`pedsafe.validation.wholebody.run_wholebody`.
+        Keyword arguments of the whole-body rig
+        (:func:`pedsafe.validation.wholebody.run_wholebody`).
 
     Returns
     -------
     ValidationRun
-        A mode whose ``run`` raises is recorded as failed with the exception as the reason (the
-        report must still be written); the exception is not swallowed silently.
+        A component mode whose rig raises is recorded as failed with the exception as the
+        reason (the report must still be written); the exception is not swallowed silently.
     """
     started = time.perf_counter()
     made_with = provenance()
-    specs = tuple(component_modes() if modes is None else modes)
-    for s in specs:
+    table = tuple(MODES if modes is None else modes)
+    for s in table:
         if not isinstance(s, ModeSpec):
             raise InputError("modes", type(s).__name__, "ModeSpec objects")
-    not_built = missing_families() if modes is None else ()
-    reconstruct = names is None or FORMAN_MODE in names
+    chosen = tuple(s for s in table if s.kind != WHOLE_BODY)
     if names is not None:
-        known = {s.name for s in specs} | {FORMAN_MODE}
+        known = {s.name for s in chosen}
         bad = [n for n in names if n not in known]
         if bad:
             raise InputError("--modes", ",".join(bad), "names among: " + ", ".join(sorted(known)))
-        specs = tuple(s for s in specs if s.name in set(names))
-    outcomes = tuple(_run_one(s) for s in specs)
-    forman = None
-    if reconstruct:
-        from .forman2015 import run_forman2015
-
-        forman = run_forman2015()
-    wb = None
+        chosen = tuple(s for s in chosen if s.name in set(names))
     if wholebody:
-        from .wholebody import run_wholebody
-
-        wb = run_wholebody(**(wholebody_kwargs or {}))
-    return ValidationRun(modes=outcomes, not_built=tuple(not_built), wholebody=wb,
-                         wall_s=time.perf_counter() - started,
-                         selected=tuple(names) if names is not None else (), provenance=made_with,
-                         forman2015=forman)
+        chosen += tuple(s for s in table if s.kind == WHOLE_BODY)
+    outcomes = tuple(_run_one(s, **((wholebody_kwargs or {}) if s.kind == WHOLE_BODY else {}))
+                     for s in chosen)
+    return ValidationRun(outcomes=outcomes, wall_s=time.perf_counter() - started,
+                         selected=tuple(names) if names is not None else (), provenance=made_with)
 
 
-def _run_one(spec: ModeSpec) -> ModeOutcome:
+def _run_one(spec: ModeSpec, **options) -> ModeOutcome:
     t0 = time.perf_counter()
+    if spec.kind != COMPONENT:  # a whole-body or reconstruction result has no failed form
+        result = spec.run(**options)
+        return ModeOutcome(spec, result, time.perf_counter() - t0)
     try:
-        result = spec.run()
+        result = spec.run(**options)
         if not isinstance(result, ModeResult):
             result = ModeResult(spec.name, spec.region, "failed",
                                 f"run returned {type(result).__name__}, not a ModeResult")
@@ -280,7 +303,7 @@ def _results_dict(run: ValidationRun, seed: pd.DataFrame, figs: dict) -> dict:
     seed_avg = _seed_average_over_rated(run, seed)
     return {
         "format": "pedsafe.validation_results", "version": 1,
-        "families": list(FAMILIES), "not_built": list(run.not_built),
+        "families": list(FAMILIES), "not_built": [],  # every family is in the table
         "modes": modes, "failed": list(run.failed),
         "average_iso": avg, "rated_modes": n, "iso_target": ISO_TARGET,
         "average_iso_met": bool(avg is not None and avg >= ISO_TARGET),
@@ -319,9 +342,6 @@ def _markdown(run: ValidationRun, seed: pd.DataFrame, res: dict, figs: dict, com
          "seed scores from Bollapragada 2019 Table 6.2 (`data/validation/seed_table_6_2.csv`).", "",
          f"Made with: {run.provenance.markdown()} (each rig sets its own time step and solver; "
          "`pedsafe.validation`).", ""]
-    if run.not_built:
-        L += ["**Families not built:** " + ", ".join(run.not_built) + " (their modes are absent "
-              "from this report).", ""]
     if run.failed:
         L += ["**Failed:** " + ", ".join(run.failed), ""]
     L += ["## Component modes (seed chapter 6)", "",
@@ -368,13 +388,6 @@ def _markdown(run: ValidationRun, seed: pd.DataFrame, res: dict, figs: dict, com
 
 
 def _wholebody_markdown(wb, fig) -> list[str]:
-    from .wholebody import (
-        HEAD_IMPACT_TIME_TOLERANCE_S,
-        PMHS_HEAD_IMPACT_TIME_S,
-        PMHS_SUBJECTS,
-        seed_iso_table,
-    )
-
     ms = 1e3
     d = wb.to_json_dict()
     L = ["## Whole body: generic sedan buck, 40 km/h (seed chapter 7)", "",
@@ -508,8 +521,6 @@ def _display_scale(unit: str, quantity: str) -> tuple[float, str]:
 
 
 def _wholebody_figure(wb, folder: Path) -> str:
-    from .wholebody import HEAD_IMPACT_TIME_TOLERANCE_S, PMHS_HEAD_IMPACT_TIME_S
-
     plt = _pyplot()
     res = wb.impact
     fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.4))
@@ -554,13 +565,6 @@ def _save_figure(fig, path: Path) -> None:
 
 
 def _forman_markdown(rec, fig) -> list[str]:
-    from .forman2015 import (
-        ACCEPT_HEAD_IMPACT_TIME_S,
-        ACCEPT_WAD_M,
-        HEAD_IMPACT_TIME_RANGE_S,
-        WAD_RANGE_M,
-    )
-
     ms = 1e3
     L = ["## Forman 2015 PMHS reconstruction (`forman2015`)", "",
          "Each subject of Forman et al. 2015 (Stapp Car Crash J 59) as a pedsafe pedestrian scaled to "

@@ -44,12 +44,10 @@ from ..errors import InputError
 from ..pedestrian import DEFAULT_STANCE, FIFTY_MALE, Anthropometry, build
 from ..pedestrian.model import TORSO_X_OFFSET
 from ..signals.filters import cfc_filter
-from .modes import ModeSpec
 from .reference import ModeResult, Reference, compare, load_references
 from .rig import PendulumImpactor, PendulumRecord, impact_test
 
 __all__ = [
-    "MODES",
     "MODE_NAMES",
     "FORCE_CFC",
     "KROELL_IMPACTOR",
@@ -59,12 +57,6 @@ __all__ = [
     "ThoraxSetup",
     "mode_setup",
     "run_mode",
-    "run_thoraxf_kroell_4p3mps",
-    "run_thoraxf_kroell_6p7mps",
-    "run_thoraxl_viano_4p4mps",
-    "run_thoraxl_viano_6p5mps",
-    "run_shoulderl_iso_4p5mps",
-    "run_shoulderl_iso_5p5mps",
 ]
 
 #: Kroell et al. 1971 frontal thorax impactor: 23.4 kg rigid flat disc of 152 mm (seed §6.5,
@@ -262,62 +254,6 @@ def run_mode(mode: str, *, anthropometry: Anthropometry = FIFTY_MALE,
     note = "" if refs else " No public target read for this mode: values reported, unscored."
     return ModeResult(mode=mode, region=setup.region, status="ok", comparisons=tuple(comps),
                       setup=setup.description + note, extra=tuple(extra))
-
-
-def run_thoraxf_kroell_4p3mps(*, anthropometry=FIFTY_MALE, time_step_s=1e-4, references=None):
-    """Kroell 1971 frontal thorax, 23.4 kg disc at 4.3 m/s (see :func:`run_mode`)."""
-    return run_mode("ThoraxF_Kroell_4p3mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-def run_thoraxf_kroell_6p7mps(*, anthropometry=FIFTY_MALE, time_step_s=1e-4, references=None):
-    """Kroell 1971 frontal thorax, 23.4 kg disc at 6.7 m/s (see :func:`run_mode`)."""
-    return run_mode("ThoraxF_Kroell_6p7mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-def run_thoraxl_viano_4p4mps(*, anthropometry=FIFTY_MALE, time_step_s=1e-4, references=None):
-    """Viano 1989 lateral thorax, 23.4 kg disc at 4.4 m/s (see :func:`run_mode`)."""
-    return run_mode("ThoraxL_Viano_4p4mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-def run_thoraxl_viano_6p5mps(*, anthropometry=FIFTY_MALE, time_step_s=1e-4, references=None):
-    """Viano 1989 lateral thorax, 23.4 kg disc at 6.5 m/s (see :func:`run_mode`)."""
-    return run_mode("ThoraxL_Viano_6p5mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-def run_shoulderl_iso_4p5mps(*, anthropometry=FIFTY_MALE, time_step_s=1e-4, references=None):
-    """ISO/TR 9790 lateral shoulder, 14 kg disc at 4.5 m/s (see :func:`run_mode`)."""
-    return run_mode("ShoulderL_ISO_4p5mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-def run_shoulderl_iso_5p5mps(*, anthropometry=FIFTY_MALE, time_step_s=1e-4, references=None):
-    """Meyer lateral shoulder (ISO configuration), 14 kg disc at 5.5 m/s (:func:`run_mode`)."""
-    return run_mode("ShoulderL_ISO_5p5mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-_RUNS = {"ThoraxF_Kroell_4p3mps": run_thoraxf_kroell_4p3mps,
-         "ThoraxF_Kroell_6p7mps": run_thoraxf_kroell_6p7mps,
-         "ThoraxL_Viano_4p4mps": run_thoraxl_viano_4p4mps,
-         "ThoraxL_Viano_6p5mps": run_thoraxl_viano_6p5mps,
-         "ShoulderL_ISO_4p5mps": run_shoulderl_iso_4p5mps,
-         "ShoulderL_ISO_5p5mps": run_shoulderl_iso_5p5mps}
-_DESCRIPTIONS = {
-    "ThoraxF_Kroell_4p3mps": "Kroell 1971 frontal thorax: 23.4 kg 152 mm disc, 4.3 m/s, FvsD",
-    "ThoraxF_Kroell_6p7mps": "Kroell 1971 frontal thorax: 23.4 kg 152 mm disc, 6.7 m/s, FvsD",
-    "ThoraxL_Viano_4p4mps": "Viano 1989 lateral thorax (30 deg): 23.4 kg 150 mm disc, 4.4 m/s",
-    "ThoraxL_Viano_6p5mps": "Viano 1989 lateral thorax (30 deg): 23.4 kg 150 mm disc, 6.5 m/s",
-    "ShoulderL_ISO_4p5mps": "ISO/TR 9790 lateral shoulder: 14 kg 152 mm disc, 4.5 m/s, FvsT",
-    "ShoulderL_ISO_5p5mps": "Meyer lateral shoulder (ISO set-up): 14 kg disc, 5.5 m/s, FvsT",
-}
-#: The family's modes (contract of issue #6).
-MODES = tuple(ModeSpec(name=n, region="shoulder" if n.startswith("Shoulder") else "thorax",
-                       family="thorax", run=_RUNS[n], description=_DESCRIPTIONS[n])
-              for n in MODE_NAMES)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -41,23 +41,14 @@ import numpy as np
 
 from ..errors import InputError
 from ..pedestrian import DEFAULT_STANCE, FIFTY_MALE, Anthropometry, build
-from .modes import ModeSpec
 from .reference import ModeResult, Reference, compare, load_references
 from .rig import PendulumImpactor, PendulumRecord, impact_test
 
 __all__ = [
-    "MODES",
     "MODE_NAMES",
     "TrunkSetup",
     "mode_setup",
     "run_mode",
-    "run_abdomenf_cavanaugh_6p1mps",
-    "run_abdomenl_viano_4p8mps",
-    "run_abdomenl_viano_6p8mps",
-    "run_pelvisl_viano_5p2mps",
-    "run_pelvisl_viano_9p8mps",
-    "run_headf_melvin_2p0mps",
-    "run_headf_melvin_5p5mps",
     "CAVANAUGH_IMPACTOR",
     "VIANO_IMPACTOR",
     "MELVIN_IMPACTOR",
@@ -308,88 +299,6 @@ def run_mode(mode: str, *, anthropometry: Anthropometry = FIFTY_MALE,
         text += " Notes: " + "; ".join(notes) + "."
     return ModeResult(mode=mode, region=setup.region, status="ok",
                       comparisons=tuple(comparisons), setup=text, extra=_scalars(rec, setup))
-
-
-# ---- the seven modes (contract: one pure function per mode) ---------------------------------
-def run_abdomenf_cavanaugh_6p1mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                                  time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Cavanaugh 1986 frontal lower-abdomen bar impact, 32 kg at 6.1 m/s (see :func:`run_mode`)."""
-    return run_mode("AbdomenF_Cavanaugh_6p1mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-def run_abdomenl_viano_4p8mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                              time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Viano 1989 lateral abdomen, 23.4 kg 150 mm disc at 4.8 m/s (see :func:`run_mode`)."""
-    return run_mode("AbdomenL_Viano_4p8mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-def run_abdomenl_viano_6p8mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                              time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Viano 1989 lateral abdomen, 23.4 kg 150 mm disc at 6.8 m/s (see :func:`run_mode`)."""
-    return run_mode("AbdomenL_Viano_6p8mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-def run_pelvisl_viano_5p2mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                             time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Viano 1989 lateral pelvis (greater trochanter), 23.4 kg at 5.2 m/s (see :func:`run_mode`)."""
-    return run_mode("PelvisL_Viano_5p2mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-def run_pelvisl_viano_9p8mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                             time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Viano 1989 lateral pelvis (greater trochanter), 23.4 kg at 9.8 m/s (see :func:`run_mode`)."""
-    return run_mode("PelvisL_Viano_9p8mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-def run_headf_melvin_2p0mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                            time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Melvin 1985 frontal head (forehead), 23.4 kg 152 mm at 2.0 m/s (see :func:`run_mode`)."""
-    return run_mode("HeadF_Melvin_2p0mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-def run_headf_melvin_5p5mps(*, anthropometry: Anthropometry = FIFTY_MALE,
-                            time_step_s: float = 1e-4, references=None) -> ModeResult:
-    """Melvin 1985 frontal head (forehead), 23.4 kg 152 mm at 5.5 m/s (see :func:`run_mode`)."""
-    return run_mode("HeadF_Melvin_5p5mps", anthropometry=anthropometry,
-                    time_step_s=time_step_s, references=references)
-
-
-_RUNS = {
-    "AbdomenF_Cavanaugh_6p1mps": run_abdomenf_cavanaugh_6p1mps,
-    "AbdomenL_Viano_4p8mps": run_abdomenl_viano_4p8mps,
-    "AbdomenL_Viano_6p8mps": run_abdomenl_viano_6p8mps,
-    "PelvisL_Viano_5p2mps": run_pelvisl_viano_5p2mps,
-    "PelvisL_Viano_9p8mps": run_pelvisl_viano_9p8mps,
-    "HeadF_Melvin_2p0mps": run_headf_melvin_2p0mps,
-    "HeadF_Melvin_5p5mps": run_headf_melvin_5p5mps,
-}
-_DESCRIPTIONS = {
-    "AbdomenF_Cavanaugh_6p1mps": "frontal lower abdomen, 32 kg 25x381 mm bar, 6.1 m/s "
-                                 "(Cavanaugh et al. 1986)",
-    "AbdomenL_Viano_4p8mps": "lateral abdomen, 23.4 kg 150 mm disc, 4.8 m/s (Viano et al. 1989)",
-    "AbdomenL_Viano_6p8mps": "lateral abdomen, 23.4 kg 150 mm disc, 6.8 m/s (Viano et al. 1989)",
-    "PelvisL_Viano_5p2mps": "lateral pelvis at the greater trochanter, 23.4 kg 150 mm disc, "
-                            "5.2 m/s (Viano et al. 1989)",
-    "PelvisL_Viano_9p8mps": "lateral pelvis at the greater trochanter, 23.4 kg 150 mm disc, "
-                            "9.8 m/s (Viano et al. 1989)",
-    "HeadF_Melvin_2p0mps": "frontal head (forehead), 23.4 kg 152 mm cylinder, 2.0 m/s "
-                           "(Melvin et al. 1985)",
-    "HeadF_Melvin_5p5mps": "frontal head (forehead), 23.4 kg 152 mm cylinder, 5.5 m/s "
-                           "(Melvin et al. 1985)",
-}
-_REGIONS = {m: ("head" if m.startswith("Head") else "pelvis" if m.startswith("Pelvis")
-                else "abdomen") for m in MODE_NAMES}
-
-#: The family's modes for the validation registry (``pedsafe.validation.modes``).
-MODES: tuple[ModeSpec, ...] = tuple(
-    ModeSpec(name=m, region=_REGIONS[m], family="trunk", run=_RUNS[m],
-             description=_DESCRIPTIONS[m]) for m in MODE_NAMES)
 
 
 # ---------------------------------------------------------------------------------------------
