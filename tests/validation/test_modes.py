@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -15,6 +16,7 @@ from pedsafe.validation.modes import (
     COMPONENT,
     FAMILIES,
     MODES,
+    PASS_RULES,
     RECONSTRUCTION,
     RIGS,
     RUNS_OK,
@@ -119,6 +121,17 @@ def test_table_file_errors_name_the_row(tmp_path):
     with pytest.raises(InputError, match="columns"):
         load_modes(table(first, cols=header.replace("pass_rule", "rule")))
     assert set(RIGS) >= {"limbs.run_mode", "wholebody.run_wholebody"}
+
+
+def test_readme_lists_every_mode_with_its_kind_rig_and_rule():
+    readme = (Path(__file__).resolve().parents[2] / "docs" / "validation" / "README.md").read_text()
+    rows = {ln.split("|")[1].strip(" `"): ln for ln in readme.splitlines() if ln.startswith("| `")}
+    for m in MODES:
+        line = rows[m.name]
+        assert f"| {m.kind} |" in line and m.source in line, m.name
+        assert any(f"`{n}`" in line and r.function is m.rig for n, r in RIGS.items()), m.name
+    for rule in PASS_RULES.values():
+        assert f"| `{rule.name}` | {rule.text} |" in readme
 
 
 # --- seed Table 6.2 ----------------------------------------------------------------------------

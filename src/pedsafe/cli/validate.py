@@ -82,8 +82,6 @@ def _print_summary(results: dict, out: Path) -> None:
                       "—" if wad is None else f"{wad:.3f} m")
         table.add_row("forman2015: no long-bone fracture",
                       "met" if ok["no_long_bone_fracture"] else "not met", "")
-    for fam in results["not_built"]:
-        table.add_row(f"family {fam}", "not built", "")
     Console().print(table)
 
 

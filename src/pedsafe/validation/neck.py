@@ -57,6 +57,8 @@ from .reference import ModeResult, Reference, compare, load_references
 __all__ = [
     "neck_dofs",
     "preload_springs",
+    "mode_references",
+    "rate_signals",
     "MODE_FRONTAL",
     "SIGNALS",
     "NECK_JOINTS",
@@ -406,13 +408,26 @@ def simulate_nbdl(pulse: T1Pulse, *, anthropometry: Anthropometry = FIFTY_MALE,
 
 
 # ---- the mode ---------------------------------------------------------------------------------
-def _mode_references(references, mode):
+def mode_references(references, mode):
+    """The references of ``mode`` among ``references`` (None: the bundled ones); raises
+    :class:`InputError` when there is none."""
     if references is None:
         references = load_references()
     refs = [r for r in references if isinstance(r, Reference) and r.mode == mode]
     if not refs:
         raise InputError("references", f"none for {mode}", f"references of mode {mode}")
     return refs
+
+
+def rate_signals(refs, signals, time_s, signal_of) -> tuple:
+    """One comparison per reference, of the record's ``signal_of(name)`` over ``time_s``;
+    raises :class:`InputError` for a reference signal not in ``signals``."""
+    comps = []
+    for ref in refs:
+        if ref.signal not in signals:
+            raise InputError("reference signal", ref.signal, f"one of {signals}")
+        comps.append(compare(ref, time_s, signal_of(ref.signal)))
+    return tuple(comps)
 
 
 def _record_signal(rec: NeckRecord, signal: str) -> np.ndarray:
@@ -440,7 +455,7 @@ def run_neckf_nbdl_15g(*, anthropometry: Anthropometry = FIFTY_MALE,
     ModeResult
         ``status = "failed"`` with the reason on a numerical failure (never raises for it).
     """
-    refs = _mode_references(references, MODE_FRONTAL)
+    refs = mode_references(references, MODE_FRONTAL)
     pulse = derive_t1_pulse() if pulse is None else pulse
     setup = ("pedsafe pedestrian, all joints but the 6 neck hinges deleted (body below the "
              "neck rigid, welded to the world); T1 base driven along the anterior axis by the "
@@ -453,12 +468,8 @@ def run_neckf_nbdl_15g(*, anthropometry: Anthropometry = FIFTY_MALE,
              ("t1_peak_acc", float(np.min(pulse.acc_mps2)), "m/s^2"))
     if rec.failure:
         return ModeResult(MODE_FRONTAL, "neck", "failed", rec.failure, setup=setup, extra=extra)
-    comps = []
-    for ref in refs:
-        if ref.signal not in SIGNALS:
-            raise InputError("reference signal", ref.signal, f"one of {SIGNALS}")
-        comps.append(compare(ref, rec.time_s, _record_signal(rec, ref.signal)))
+    comps = rate_signals(refs, SIGNALS, rec.time_s, lambda s: _record_signal(rec, s))
     extra = extra + (("head_angle_peak", float(np.max(rec.head_angle_rad)), "rad"),
                      ("head_acc_res_peak", float(np.max(rec.head_acc_res_mps2)), "m/s^2"))
-    return ModeResult(MODE_FRONTAL, "neck", "ok", comparisons=tuple(comps), setup=setup,
+    return ModeResult(MODE_FRONTAL, "neck", "ok", comparisons=comps, setup=setup,
                       extra=extra)

@@ -61,11 +61,13 @@ from .neck import (
     NECK_JOINTS,
     T1Pulse,
     build_neck_rig,
+    mode_references,
     neck_dofs,
     preload_springs,
+    rate_signals,
     static_neck_moment,
 )
-from .reference import ModeResult, Reference, compare, load_references
+from .reference import ModeResult
 
 __all__ = [
     "MODE_LATERAL",
@@ -373,12 +375,7 @@ def run_neckl_eurosid1_pendulum(*, anthropometry: Anthropometry = FIFTY_MALE,
     ModeResult
         ``status = "failed"`` with the reason on a numerical failure (never raises for it).
     """
-    if references is None:
-        references = load_references()
-    refs = [r for r in references if isinstance(r, Reference) and r.mode == MODE_LATERAL]
-    if not refs:
-        raise InputError("references", f"none for {MODE_LATERAL}",
-                         f"references of mode {MODE_LATERAL}")
+    refs = mode_references(references, MODE_LATERAL)
     setup = ("DUMMY STAND-IN (no public human lateral data read): EuroSID-1 neck pendulum of UN "
              "R95 (3.4 m/s; window 51 +- 5 deg at 50-62 ms, CG 97 +- 10 mm lateral, 26 +- 6 mm "
              "vertical) with the pedsafe neck; all joints but the 6 neck hinges deleted, T1 "
@@ -390,11 +387,7 @@ def run_neckl_eurosid1_pendulum(*, anthropometry: Anthropometry = FIFTY_MALE,
                             headform=headform)
     if rec.failure:
         return ModeResult(MODE_LATERAL, "neck", "failed", rec.failure, setup=setup)
-    comps = []
-    for ref in refs:
-        if ref.signal not in SIGNALS:
-            raise InputError("reference signal", ref.signal, f"one of {SIGNALS}")
-        comps.append(compare(ref, rec.time_s, _record_signal(rec, ref.signal)))
+    comps = rate_signals(refs, SIGNALS, rec.time_s, lambda s: _record_signal(rec, s))
     w = window_check(rec)
     lat = [n for n in NECK_JOINTS if n in LATERAL_JOINTS]
     extra = (("head_angle_peak_time", w["peak_time_ms"] / 1000.0, "s"),
@@ -405,5 +398,5 @@ def run_neckl_eurosid1_pendulum(*, anthropometry: Anthropometry = FIFTY_MALE,
              ("window_angle_and_time_met", float(w["peak_angle_ok"] and w["peak_time_ok"]), "1"),
              ("window_displacements_met",
               float(w["disp_lateral_ok"] and w["disp_vertical_ok"]), "1"))
-    return ModeResult(MODE_LATERAL, "neck", "ok", comparisons=tuple(comps), setup=setup,
+    return ModeResult(MODE_LATERAL, "neck", "ok", comparisons=comps, setup=setup,
                       extra=extra)

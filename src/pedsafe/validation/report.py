@@ -1,8 +1,8 @@
 """The validation run and its report (issue 6): every component mode, the whole-body buck test.
 
-:func:`run_validation` runs the component modes of :func:`~pedsafe.validation.modes.component_modes`
-(or a given selection) and the whole-body test of :mod:`~pedsafe.validation.wholebody`;
-:func:`write_report` writes ``report.md`` (tables), ``results.json`` (machine-readable) and one
+:func:`run_validation` runs a selection of the rows of the table of validation modes
+(:data:`~pedsafe.validation.modes.MODES`: component modes, the Forman 2015 reconstruction, the
+whole-body buck test), each by its row's rig; :func:`write_report` writes ``report.md`` (tables), ``results.json`` (machine-readable) and one
 overlay PNG per mode (model vs corridor / curve / peak) under ``figures/``. Files are written
 atomically (a temporary file in the same folder, then :func:`os.replace`).
 
