@@ -45,16 +45,9 @@ _NAME_PATTERN = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
 @dataclass(frozen=True)
 class PassRule:
-    """What a run of a mode must show to pass (``pedsafe validate`` exits 1 otherwise).
-
-    Attributes
-    ----------
-    name : str
-    text : str
-        The rule in words (written in ``docs/validation/README.md``).
-    passed : callable
-        ``passed(result) -> bool`` on the rig's result.
-    """
+    """What a run of a mode must show to pass (``pedsafe validate`` exits 1 otherwise): its
+    ``name`` (the table's ``pass_rule``), the rule in words (``text``, as in
+    ``docs/validation/README.md``) and ``passed(result) -> bool`` on the rig's result."""
 
     name: str
     text: str

@@ -359,21 +359,9 @@ def run_neckl_eurosid1_pendulum(*, anthropometry: Anthropometry = FIFTY_MALE,
     """EuroSID-1 lateral neck pendulum (R95; dummy stand-in): peak headform angle and CG
     displacements against the certification window (kind ``peak`` references).
 
-    Parameters
-    ----------
-    anthropometry : Anthropometry, optional
-    time_step_s : float, optional
-    references : sequence of Reference, optional
-        Default: the bundled ``references_neck_lateral.csv``.
-    pulse : T1Pulse, optional
-        Default :func:`pendulum_pulse`.
-    headform : bool, optional
-        See :func:`simulate_pendulum`.
-
-    Returns
-    -------
-    ModeResult
-        ``status = "failed"`` with the reason on a numerical failure (never raises for it).
+    Arguments and result as :func:`pedsafe.validation.neck.run_neckf_nbdl_15g`, except:
+    ``references`` default to the bundled ``references_neck_lateral.csv``, ``pulse`` to
+    :func:`pendulum_pulse`, and ``headform`` is that of :func:`simulate_pendulum`.
     """
     refs = mode_references(references, MODE_LATERAL)
     setup = ("DUMMY STAND-IN (no public human lateral data read): EuroSID-1 neck pendulum of UN "

@@ -2,13 +2,13 @@
 
 Bollapragada 2019 prints, for three designs of its 40 / 25 km/h DOE, the normalised design
 variables (Table 9.7), the life years lost (Table 9.6) and the injury metrics of its UVAPED
-model (Table 9.8). Running the same three designs through pedsafe gives a paired, design-by-
+model (Table 9.8, ``data/validation/seed_table_9_8.csv``). Running the same three designs through pedsafe gives a paired, design-by-
 design comparison with the seed's MADYMO model, and a check of the ranking (design 25 best at
 both speeds; 34 worst at 40 km/h, 204 worst at 25 km/h).
 
 The variables are read from ``data/validation/seed_table_9_7.csv`` (as printed, two decimals,
-so each physical value is known to 0.5 % of its Table 9.1 range); the outputs are the named
-constants below, transcribed from the seed.
+so each physical value is known to 0.5 % of its Table 9.1 range); the outputs are transcribed
+from the seed (Table 9.6 as a named constant below).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import pandas as pd
 from pedsafe.errors import InputError
 from pedsafe.vehicle import VehicleDesign
 
-__all__ = ["SEED_DESIGN_FILE", "TABLE_9_6", "TABLE_9_8", "TABLE_9_8_UNITS", "WORST_DESIGN",
+__all__ = ["SEED_DESIGN_FILE", "SEED_METRICS_FILE", "TABLE_9_6", "TABLE_9_8", "TABLE_9_8_UNITS", "WORST_DESIGN",
            "BEST_DESIGN", "seed_designs"]
 
 #: Bundled Table 9.7 file (normalised v1..v21 per design, with role and source columns).
@@ -33,27 +33,26 @@ TABLE_9_6 = {
     25.0: {25: (8.5, 1.7, 6.8), 34: (11.8, 3.9, 7.9), 204: (14.9, 6.6, 8.4)},
 }
 
-#: Seed Table 9.8: injury metrics of the UVAPED model, by speed [km/h], metric and design. Units
-#: as printed (``TABLE_9_8_UNITS``): Cmax a-p is a deflection in mm; the brain row is labelled
-#: "UBrIC" (pedsafe compares its ``UBrIC_CSDM``, the Eq 4.4 predictor).
-TABLE_9_8 = {
-    40.0: {"HIC36": {25: 779.5, 34: 1432.4, 204: 1758.6},
-           "UBrIC": {25: 0.06, 34: 0.69, 204: 0.69},
-           "Nij": {25: 0.97, 34: 6.74, 204: 0.91},
-           "Cmax_ap_mm": {25: 17.3, 34: 34.8, 204: 23.7},
-           "pelvis_force": {25: 134.1, 34: 496.34, 204: 515.74},
-           "femur_moment": {25: 352.09, 34: 303.59, 204: 245.05},
-           "tibia_moment": {25: 269.56, 34: 324.34, 204: 318.01}},
-    25.0: {"HIC36": {25: 295.6, 34: 833.7, 204: 1364.7},
-           "UBrIC": {25: 0.08, 34: 0.33, 204: 0.44},
-           "Nij": {25: 0.33, 34: 0.5, 204: 0.53},
-           "Cmax_ap_mm": {25: 9.88, 34: 11.92, 204: 14.8},
-           "pelvis_force": {25: 34.83, 34: 241.08, 204: 287.12},
-           "femur_moment": {25: 262.53, 34: 205.47, 204: 152.37},
-           "tibia_moment": {25: 163.61, 34: 180.38, 204: 184.13}},
-}
-TABLE_9_8_UNITS = {"HIC36": "g^2.5 s", "UBrIC": "1", "Nij": "1", "Cmax_ap_mm": "mm",
-                   "pelvis_force": "N", "femur_moment": "N m", "tibia_moment": "N m"}
+#: Bundled Table 9.8 file (UVAPED injury metrics per speed, metric and design, with units).
+SEED_METRICS_FILE = "seed_table_9_8.csv"
+
+
+def _table_9_8() -> tuple[dict, dict]:
+    path = resources.files("pedsafe") / "data" / "validation" / SEED_METRICS_FILE
+    table = pd.read_csv(str(path), comment="#")
+    designs = [c for c in table.columns if c.startswith("design_")]
+    out: dict[float, dict[str, dict[int, float]]] = {}
+    for row in table.itertuples(index=False):
+        out.setdefault(float(row.speed_kph), {})[row.metric] = {
+            int(c.removeprefix("design_")): float(getattr(row, c)) for c in designs}
+    return out, dict(zip(table["metric"], table["unit"], strict=False))
+
+
+#: Seed Table 9.8: injury metrics of the UVAPED model, by speed [km/h], metric and design
+#: (``data/validation/seed_table_9_8.csv``). Units as printed (``TABLE_9_8_UNITS``): Cmax a-p is
+#: a deflection in mm; the brain row is labelled "UBrIC" (pedsafe compares its ``UBrIC_CSDM``,
+#: the Eq 4.4 predictor).
+TABLE_9_8, TABLE_9_8_UNITS = _table_9_8()
 
 #: Table 9.6 footnotes: the best design at both speeds, the worst at each speed [km/h].
 BEST_DESIGN = 25
