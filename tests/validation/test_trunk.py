@@ -361,6 +361,6 @@ def test_a_failed_rig_run_is_reported_not_raised(monkeypatch):
                               direction=np.array([1.0, 0, 0]), contact_time_s=None,
                               warnings=1, status="failed", reason="MuJoCo warning")
 
-    monkeypatch.setattr(trunk, "impact_test", failed)
+    monkeypatch.setattr(trunk, "strike", failed)
     r = trunk.run_mode("PelvisL_Viano_5p2mps", references=())
     assert r.status == "failed" and "MuJoCo warning" in r.reason and r.comparisons == ()

@@ -51,7 +51,8 @@ from ..pedestrian import FIFTY_MALE, Anthropometry
 from ..pedestrian.model import BONE_SITES, FRACTURE_MOMENT
 from .limbs import (
     _apply_all,
-    _check_step,
+    _check_run_args,
+    _guarded,
     _Handles,
     _penetration,
     _read,
@@ -59,7 +60,7 @@ from .limbs import (
     _step_checked,
     build_rig,
 )
-from .reference import ModeResult, Reference, compare, load_references
+from .reference import ModeResult, compare
 
 __all__ = [
     "IVARSSON_BENDING_TESTS",
@@ -583,18 +584,6 @@ _FEMUR_MODE = "FemurAP_Ivarsson2009_Mid_1p5mps"
 _TIBIA_MODE = "TibiaL_Harden2021_4pt_6mps"
 
 
-def _guarded(name, region, run):
-    """``(run(), None)``, or ``(None, failed ModeResult)`` on a numerical failure (bad
-    arguments, InputError, are the caller's error and raise)."""
-    try:
-        return run(), None
-    except InputError:
-        raise
-    except Exception as err:  # a numerical failure never raises out of a mode
-        return None, ModeResult(mode=name, region=region, status="failed",
-                                reason=f"{type(err).__name__}: {err}")
-
-
 def _shaft_rig(bone, anthropometry, time_step_s, half_span_m, half_loads_m=None):
     """Bone-only rig with supports at +-half_span about the mid cut (0.5 L) and one ram on the
     mid cut, or two rams at +-half_loads about it."""
@@ -603,19 +592,6 @@ def _shaft_rig(bone, anthropometry, time_step_s, half_span_m, half_loads_m=None)
     return build_rig(bone, "mid", anthropometry=anthropometry, time_step_s=time_step_s,
                      flesh=False, supports_m=(mid - half_span_m, mid + half_span_m),
                      loads_m=loads)
-
-
-def _check_run_args(anthropometry, references, time_step_s):
-    if not isinstance(anthropometry, Anthropometry):
-        raise InputError("anthropometry", anthropometry, "a pedsafe.pedestrian.Anthropometry")
-    _check_step(time_step_s)
-    if references is None:
-        return load_references()
-    references = tuple(references)
-    if not all(isinstance(r, Reference) for r in references):
-        raise InputError("references", "items that are not Reference",
-                         "None or a sequence of pedsafe Reference objects")
-    return references
 
 
 def _window(refs, name):

@@ -885,19 +885,38 @@ _SETUP_TEXT = (
 )
 
 
+def _guarded(name, region, run):
+    """``(run(), None)``, or ``(None, failed ModeResult)`` on a numerical failure (bad
+    arguments, InputError, are the caller's error and raise)."""
+    try:
+        return run(), None
+    except InputError:
+        raise
+    except Exception as err:  # a numerical failure never raises out of a mode
+        return None, ModeResult(mode=name, region=region, status="failed",
+                                reason=f"{type(err).__name__}: {err}")
+
+
+def _check_run_args(anthropometry, references, time_step_s):
+    if not isinstance(anthropometry, Anthropometry):
+        raise InputError("anthropometry", anthropometry, "a pedsafe.pedestrian.Anthropometry")
+    _check_step(time_step_s)
+    if references is None:
+        return load_references()
+    references = tuple(references)
+    if not all(isinstance(r, Reference) for r in references):
+        raise InputError("references", "items that are not Reference",
+                         "None or a sequence of pedsafe Reference objects")
+    return references
+
+
 def _run_mode(name, anthropometry, time_step_s, references):
     bone, site, region = _MODE_SETUP[name]
-    if references is None:
-        references = load_references()
     refs = [r for r in references if r.mode == name]
-    try:
-        rec = three_point_bending(bone, site, anthropometry=anthropometry,
-                                  time_step_s=time_step_s)
-    except InputError:
-        raise  # bad arguments are the caller's error
-    except Exception as err:  # a numerical failure never raises out of a mode
-        return ModeResult(mode=name, region=region, status="failed",
-                          reason=f"{type(err).__name__}: {err}")
+    rec, failed = _guarded(name, region, lambda: three_point_bending(
+        bone, site, anthropometry=anthropometry, time_step_s=time_step_s))
+    if failed is not None:
+        return failed
     rig = rec.rig
     setup = _SETUP_TEXT.format(
         bone=bone, who="thigh" if bone == "femur" else "leg", n=len(rig.pieces),
@@ -950,12 +969,5 @@ def run_mode(mode: str, *, anthropometry: Anthropometry = FIFTY_MALE, time_step_
     """
     if mode not in _MODE_SETUP:
         raise InputError("mode", mode, "one of " + ", ".join(MODE_NAMES))
-    if not isinstance(anthropometry, Anthropometry):
-        raise InputError("anthropometry", anthropometry, "a pedsafe.pedestrian.Anthropometry")
-    _check_step(time_step_s)
-    if references is not None:
-        references = tuple(references)
-        if not all(isinstance(r, Reference) for r in references):
-            raise InputError("references", "items that are not Reference",
-                             "None or a sequence of pedsafe Reference objects")
-    return _run_mode(mode, anthropometry, time_step_s, references)
+    refs = _check_run_args(anthropometry, references, time_step_s)
+    return _run_mode(mode, anthropometry, time_step_s, refs)

@@ -39,6 +39,7 @@ __all__ = [
     "ModeResult",
     "compare",
     "load_references",
+    "references_of",
 ]
 
 #: Columns of a ``references_<family>.csv`` index.
@@ -291,6 +292,33 @@ def load_references(directory=None) -> tuple[Reference, ...]:
         for i, row in table.iterrows():
             out.append(_reference_from_row(root, index.name, i, row))
     return tuple(out)
+
+
+def references_of(mode: str, references=None) -> tuple[Reference, ...]:
+    """The references of ``mode``.
+
+    Parameters
+    ----------
+    mode : str
+    references : iterable of Reference, optional
+        Targets to choose from (those of other modes are ignored); None: the bundled ones
+        (:func:`load_references`).
+
+    Raises
+    ------
+    InputError
+        If ``references`` is not an iterable of :class:`Reference`.
+    """
+    if references is None:
+        references = load_references()
+    if isinstance(references, (Reference, str)) or not hasattr(references, "__iter__"):
+        raise InputError("references", type(references).__name__,
+                         "a sequence of pedsafe Reference objects or None")
+    references = tuple(references)
+    for r in references:
+        if not isinstance(r, Reference):
+            raise InputError("references", type(r).__name__, "pedsafe Reference objects")
+    return tuple(r for r in references if r.mode == mode)
 
 
 def _reference_from_row(root: Path, index_name: str, i: int, row) -> Reference:

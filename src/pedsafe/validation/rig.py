@@ -76,6 +76,7 @@ __all__ = [
     "FACE_HALF_THICKNESS_M",
     "PendulumImpactor",
     "PendulumRecord",
+    "strike",
     "impact_test",
 ]
 
@@ -392,6 +393,30 @@ def _impactor_patch(imp, depth):
     if imp.shape == "bar":
         return 2.0 * imp.length_m * np.sqrt(2.0 * r * d - d * d)
     return sphere_patch_area(r, depth)
+
+
+def strike(setup, *, anthropometry: Anthropometry = FIFTY_MALE, time_step_s: float = 1e-4,
+           **options) -> PendulumRecord:
+    """:func:`impact_test` of a mode set-up.
+
+    Parameters
+    ----------
+    setup : ThoraxSetup or TrunkSetup
+        Any object with the ``impactor``, ``speed_mps``, ``target``, ``direction``,
+        ``contact_geoms``, ``duration_s``, ``deflection_body`` and ``deflection_offset_m`` of
+        a test.
+    anthropometry : Anthropometry, optional
+    time_step_s : float, optional
+        [s].
+    **options
+        Further :func:`impact_test` keywords; one named above replaces the set-up's.
+    """
+    kw = {"speed_mps": setup.speed_mps, "target": setup.target, "direction": setup.direction,
+          "contact_geoms": setup.contact_geoms, "duration_s": setup.duration_s,
+          "deflection_body": setup.deflection_body,
+          "deflection_offset_m": setup.deflection_offset_m}
+    return impact_test(setup.impactor, anthropometry=anthropometry, time_step_s=time_step_s,
+                       **{**kw, **options})
 
 
 def impact_test(impactor: PendulumImpactor, *, speed_mps: float, target, direction,

@@ -44,8 +44,8 @@ from ..errors import InputError
 from ..pedestrian import DEFAULT_STANCE, FIFTY_MALE, Anthropometry, build
 from ..pedestrian.model import TORSO_X_OFFSET
 from ..signals.filters import cfc_filter
-from .reference import ModeResult, Reference, compare, load_references
-from .rig import PendulumImpactor, PendulumRecord, impact_test
+from .reference import ModeResult, Reference, compare, references_of
+from .rig import PendulumImpactor, PendulumRecord, strike
 
 __all__ = [
     "MODE_NAMES",
@@ -228,13 +228,9 @@ def run_mode(mode: str, *, anthropometry: Anthropometry = FIFTY_MALE,
         ``status="failed"`` with the reason on a numerical failure (never raises for one).
     """
     setup = mode_setup(mode, anthropometry)
-    refs = _references_for(mode, references)
-    rec = impact_test(setup.impactor, speed_mps=setup.speed_mps, target=setup.target,
-                      direction=setup.direction, contact_geoms=setup.contact_geoms,
-                      duration_s=setup.duration_s, anthropometry=anthropometry,
-                      deflection_body=setup.deflection_body,
-                      deflection_offset_m=setup.deflection_offset_m,
-                      time_step_s=time_step_s, record_rate_hz=1.0 / time_step_s)
+    refs = references_of(mode, references)
+    rec = strike(setup, anthropometry=anthropometry, time_step_s=time_step_s,
+                 record_rate_hz=1.0 / time_step_s)
     if rec.status != "ok":
         return ModeResult(mode=mode, region=setup.region, status="failed", reason=rec.reason,
                           setup=setup.description)
@@ -267,14 +263,6 @@ def _landmarks(anthropometry):
             "torso_x": TORSO_X_OFFSET * anthropometry.stature_m}
 
 
-def _references_for(mode, references):
-    refs = load_references() if references is None else tuple(references)
-    for r in refs:
-        if not isinstance(r, Reference):
-            raise InputError("references", type(r).__name__, "a sequence of Reference")
-    return tuple(r for r in refs if r.mode == mode)
-
-
 def _signals(rec: PendulumRecord, dt: float) -> dict:
     sel = rec.time >= 0.0
     t = rec.time[sel]
@@ -299,12 +287,8 @@ def _extras(rec, signals):
 def _plate_only(setup, anthropometry, dt):
     # the same blow with only the sternal plate touchable: isolates the plate (the tuned part)
     # from the thorax ellipsoids behind it (see docs/validation/thorax.md, bottoming)
-    rec = impact_test(setup.impactor, speed_mps=setup.speed_mps, target=setup.target,
-                      direction=setup.direction, contact_geoms=("thorax_plate_front_geom",),
-                      duration_s=setup.duration_s, anthropometry=anthropometry,
-                      deflection_body=setup.deflection_body,
-                      deflection_offset_m=setup.deflection_offset_m, time_step_s=dt,
-                      record_rate_hz=1.0 / dt)
+    rec = strike(setup, anthropometry=anthropometry, time_step_s=dt, record_rate_hz=1.0 / dt,
+                 contact_geoms=("thorax_plate_front_geom",))
     if rec.status != "ok":
         return [("plate_only_failed", 1.0, "1")]
     s = _signals(rec, dt)

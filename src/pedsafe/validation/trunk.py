@@ -41,8 +41,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..pedestrian import DEFAULT_STANCE, FIFTY_MALE, Anthropometry, build
-from .reference import ModeResult, Reference, compare, load_references
-from .rig import PendulumImpactor, PendulumRecord, impact_test
+from .reference import ModeResult, Reference, compare, references_of
+from .rig import PendulumImpactor, PendulumRecord, strike
 
 __all__ = [
     "MODE_NAMES",
@@ -275,12 +275,8 @@ def run_mode(mode: str, *, anthropometry: Anthropometry = FIFTY_MALE,
         On a bad argument.
     """
     setup = mode_setup(mode, anthropometry=anthropometry)
-    refs = _mode_references(mode, references)
-    rec = impact_test(setup.impactor, speed_mps=setup.speed_mps, target=setup.target,
-                      direction=setup.direction, contact_geoms=setup.contact_geoms,
-                      duration_s=setup.duration_s, anthropometry=anthropometry,
-                      deflection_body=setup.deflection_body,
-                      deflection_offset_m=setup.deflection_offset_m, time_step_s=time_step_s)
+    refs = references_of(mode, references)
+    rec = strike(setup, anthropometry=anthropometry, time_step_s=time_step_s)
     text = _setup_text(setup)
     if rec.status != "ok":
         return ModeResult(mode=mode, region=setup.region, status="failed", reason=rec.reason,
@@ -321,18 +317,6 @@ def _landmarks(anthropometry: Anthropometry) -> dict[str, np.ndarray | float]:
     # anterior (body x) in the world: the pelvis frame's first axis
     out["anterior"] = data.body("pelvis").xmat.reshape(3, 3)[:, 0].copy()
     return out
-
-
-def _mode_references(mode, references) -> tuple[Reference, ...]:
-    if references is None:
-        references = load_references()
-    if isinstance(references, Reference) or not isinstance(references, Sequence):
-        raise InputError("references", type(references).__name__,
-                         "a sequence of pedsafe Reference objects or None")
-    for r in references:
-        if not isinstance(r, Reference):
-            raise InputError("references", type(r).__name__, "pedsafe Reference objects")
-    return tuple(r for r in references if r.mode == mode)
 
 
 def _signal(rec: PendulumRecord, signal: str, setup: TrunkSetup):
