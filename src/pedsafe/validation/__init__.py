@@ -7,7 +7,17 @@ modes and :func:`run_mode` runs any of them (``pedsafe.validation.modes``).
 """
 
 from .iso18571 import Rating, grade_of, iso18571
-from .modes import FAMILIES, MODES, ModeSpec, mode, run_mode
 
 __all__ = ["Rating", "grade_of", "iso18571",
            "FAMILIES", "MODES", "ModeSpec", "mode", "run_mode"]
+
+# the table imports every rig (MuJoCo, the pedestrian, the impact pipeline): read on first use
+_FROM_MODES = frozenset({"FAMILIES", "MODES", "ModeSpec", "mode", "run_mode"})
+
+
+def __getattr__(name):
+    if name in _FROM_MODES:
+        from . import modes
+
+        return getattr(modes, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

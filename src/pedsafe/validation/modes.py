@@ -1,8 +1,9 @@
 """The validation modes as one table, and the one runner that executes any row.
 
 :data:`MODES` lists every validation mode of ``pedsafe validate``, read from the table
-``pedsafe/data/validation/modes.csv`` (:func:`load_modes`): one :class:`ModeSpec` row per test, saying what kind of test it is (component, whole-body or reconstruction), which rig
-or experiment runs it, which reference data file holds its targets and where they come from,
+``pedsafe/data/validation/modes.csv`` (:func:`load_modes`): one :class:`ModeSpec` row per test,
+saying what kind of test it is (component, whole-body or reconstruction), which rig or
+experiment runs it, which reference data files hold its targets and where they come from,
 which channels are rated and what counts as a pass. :func:`run_mode` runs any row by name;
 :func:`pedsafe.validation.report.run_validation` runs a selection of rows. Adding a mode is
 adding a row (and, for a new rig, its entry in :data:`RIGS`).
