@@ -51,7 +51,8 @@ from ..pedestrian import FIFTY_MALE, Anthropometry
 from ..pedestrian.model import BONE_SITES, FRACTURE_MOMENT
 from .limbs import (
     _apply_all,
-    _check_step,
+    _check_run_args,
+    _guarded,
     _Handles,
     _penetration,
     _read,
@@ -59,8 +60,7 @@ from .limbs import (
     _step_checked,
     build_rig,
 )
-from .modes import ModeSpec
-from .reference import ModeResult, Reference, compare, load_references
+from .reference import ModeResult, compare
 
 __all__ = [
     "IVARSSON_BENDING_TESTS",
@@ -94,7 +94,6 @@ __all__ = [
     "contact_time",
     "mean_corridor",
     "shaft_bending",
-    "MODES",
     "run_femurap_ivarsson2009_mid_1p5mps",
     "run_tibial_harden2021_4pt_6mps",
 ]
@@ -585,18 +584,6 @@ _FEMUR_MODE = "FemurAP_Ivarsson2009_Mid_1p5mps"
 _TIBIA_MODE = "TibiaL_Harden2021_4pt_6mps"
 
 
-def _guarded(name, region, run):
-    """``(run(), None)``, or ``(None, failed ModeResult)`` on a numerical failure (bad
-    arguments, InputError, are the caller's error and raise)."""
-    try:
-        return run(), None
-    except InputError:
-        raise
-    except Exception as err:  # a numerical failure never raises out of a mode
-        return None, ModeResult(mode=name, region=region, status="failed",
-                                reason=f"{type(err).__name__}: {err}")
-
-
 def _shaft_rig(bone, anthropometry, time_step_s, half_span_m, half_loads_m=None):
     """Bone-only rig with supports at +-half_span about the mid cut (0.5 L) and one ram on the
     mid cut, or two rams at +-half_loads about it."""
@@ -605,19 +592,6 @@ def _shaft_rig(bone, anthropometry, time_step_s, half_span_m, half_loads_m=None)
     return build_rig(bone, "mid", anthropometry=anthropometry, time_step_s=time_step_s,
                      flesh=False, supports_m=(mid - half_span_m, mid + half_span_m),
                      loads_m=loads)
-
-
-def _check_run_args(anthropometry, references, time_step_s):
-    if not isinstance(anthropometry, Anthropometry):
-        raise InputError("anthropometry", anthropometry, "a pedsafe.pedestrian.Anthropometry")
-    _check_step(time_step_s)
-    if references is None:
-        return load_references()
-    references = tuple(references)
-    if not all(isinstance(r, Reference) for r in references):
-        raise InputError("references", "items that are not Reference",
-                         "None or a sequence of pedsafe Reference objects")
-    return references
 
 
 def _window(refs, name):
@@ -760,13 +734,3 @@ def run_tibial_harden2021_4pt_6mps(*, anthropometry: Anthropometry = FIFTY_MALE,
              ("test_failure_moment_sd", float(m_test.std(ddof=1)), "N m")]
     return _result(_TIBIA_MODE, "leg", rec, setup, refs, {"ReactionFvsT": rec.reaction_force},
                    HARDEN_CONTACT_LEVEL_N, "tibia", "mid", extra)
-
-
-MODES: tuple[ModeSpec, ...] = (
-    ModeSpec(_FEMUR_MODE, "thigh", "bones", run_femurap_ivarsson2009_mid_1p5mps,
-             "Ivarsson et al. (2009) isolated femoral shaft, a-p/p-a 3-point bending at mid-span "
-             "through a foam pad, ~1.5 m/s, no axial preload (5 tests; SAFER HBM catalogue)"),
-    ModeSpec(_TIBIA_MODE, "leg", "bones", run_tibial_harden2021_4pt_6mps,
-             "Harden et al. (2021) isolated tibial shaft, latero-medial 4-point bending at 6 m/s, "
-             "summed support reaction (10 tests; SAFER HBM catalogue)"),
-)

@@ -57,16 +57,17 @@ from ..errors import InputError
 from ..pedestrian import FIFTY_MALE, Anthropometry
 from ..pedestrian.joints import GRAVITY
 from ..units import to_si
-from .modes import ModeSpec
 from .neck import (
     NECK_JOINTS,
     T1Pulse,
     build_neck_rig,
+    mode_references,
     neck_dofs,
     preload_springs,
+    rate_signals,
     static_neck_moment,
 )
-from .reference import ModeResult, Reference, compare, load_references
+from .reference import ModeResult
 
 __all__ = [
     "MODE_LATERAL",
@@ -88,7 +89,6 @@ __all__ = [
     "static_lateral_moment",
     "window_check",
     "run_neckl_eurosid1_pendulum",
-    "MODES",
 ]
 
 #: Test-mode name (seed Table 6.2 style).
@@ -359,28 +359,11 @@ def run_neckl_eurosid1_pendulum(*, anthropometry: Anthropometry = FIFTY_MALE,
     """EuroSID-1 lateral neck pendulum (R95; dummy stand-in): peak headform angle and CG
     displacements against the certification window (kind ``peak`` references).
 
-    Parameters
-    ----------
-    anthropometry : Anthropometry, optional
-    time_step_s : float, optional
-    references : sequence of Reference, optional
-        Default: the bundled ``references_neck_lateral.csv``.
-    pulse : T1Pulse, optional
-        Default :func:`pendulum_pulse`.
-    headform : bool, optional
-        See :func:`simulate_pendulum`.
-
-    Returns
-    -------
-    ModeResult
-        ``status = "failed"`` with the reason on a numerical failure (never raises for it).
+    Arguments and result as :func:`pedsafe.validation.neck.run_neckf_nbdl_15g`, except:
+    ``references`` default to the bundled ``references_neck_lateral.csv``, ``pulse`` to
+    :func:`pendulum_pulse`, and ``headform`` is that of :func:`simulate_pendulum`.
     """
-    if references is None:
-        references = load_references()
-    refs = [r for r in references if isinstance(r, Reference) and r.mode == MODE_LATERAL]
-    if not refs:
-        raise InputError("references", f"none for {MODE_LATERAL}",
-                         f"references of mode {MODE_LATERAL}")
+    refs = mode_references(references, MODE_LATERAL)
     setup = ("DUMMY STAND-IN (no public human lateral data read): EuroSID-1 neck pendulum of UN "
              "R95 (3.4 m/s; window 51 +- 5 deg at 50-62 ms, CG 97 +- 10 mm lateral, 26 +- 6 mm "
              "vertical) with the pedsafe neck; all joints but the 6 neck hinges deleted, T1 "
@@ -392,11 +375,7 @@ def run_neckl_eurosid1_pendulum(*, anthropometry: Anthropometry = FIFTY_MALE,
                             headform=headform)
     if rec.failure:
         return ModeResult(MODE_LATERAL, "neck", "failed", rec.failure, setup=setup)
-    comps = []
-    for ref in refs:
-        if ref.signal not in SIGNALS:
-            raise InputError("reference signal", ref.signal, f"one of {SIGNALS}")
-        comps.append(compare(ref, rec.time_s, _record_signal(rec, ref.signal)))
+    comps = rate_signals(refs, SIGNALS, rec.time_s, lambda s: _record_signal(rec, s))
     w = window_check(rec)
     lat = [n for n in NECK_JOINTS if n in LATERAL_JOINTS]
     extra = (("head_angle_peak_time", w["peak_time_ms"] / 1000.0, "s"),
@@ -407,14 +386,5 @@ def run_neckl_eurosid1_pendulum(*, anthropometry: Anthropometry = FIFTY_MALE,
              ("window_angle_and_time_met", float(w["peak_angle_ok"] and w["peak_time_ok"]), "1"),
              ("window_displacements_met",
               float(w["disp_lateral_ok"] and w["disp_vertical_ok"]), "1"))
-    return ModeResult(MODE_LATERAL, "neck", "ok", comparisons=tuple(comps), setup=setup,
+    return ModeResult(MODE_LATERAL, "neck", "ok", comparisons=comps, setup=setup,
                       extra=extra)
-
-
-MODES = (
-    ModeSpec(name=MODE_LATERAL, region="neck", family="neck_lateral",
-             run=run_neckl_eurosid1_pendulum,
-             description="EuroSID-1 neck pendulum certification (UN R95, 3.4 m/s, 3.9 kg "
-                         "headform) as a labelled dummy stand-in for human lateral bending; "
-                         "peak headform angle and CG displacements vs the window"),
-)
