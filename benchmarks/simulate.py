@@ -19,8 +19,7 @@ import time
 
 import mujoco
 
-from pedsafe.impact import Scenario, simulate
-from pedsafe.impact import ImpactRun
+from pedsafe.impact import ImpactRun, Scenario, simulate
 from pedsafe.vehicle import baseline
 
 REPEATS = 3

@@ -779,7 +779,6 @@ class ImpactRun:
                             {}, AnimationFrames.empty(), summary)  # fmt: skip
 
 
-#: The former private name of :class:`ImpactRun`, for callers not yet moved to it.
 
 #: Body parts of the contact sequence (summary ``first_contact_by_part_s``): geom-name prefixes
 #: of the pedestrian (pedsafe.pedestrian naming); the order of the PMHS sequence (pelvis,
