@@ -8,7 +8,7 @@ so a single-design comparison cannot separate step-size bias from that scatter. 
 the baseline plus ``--designs - 1`` designs drawn uniformly from the Table 9.1 space (seeded) at
 40 km/h, 200 ms, 50th male, at dt = 0.025, 0.05, 0.1 and 0.2 ms, and reports per step the ratio
 of each design's HIC15 to its HIC15 at the finest step: the median (the bias the 2 % criterion
-of issue #4 is judged on), the geometric mean and the inter-quartile range (the scatter). Records
+of the time-step choice is judged on), the geometric mean and the inter-quartile range (the scatter). Records
 are 10 kHz (5 kHz at 0.2 ms, linearly resampled to 10 kHz for the criteria, whose CFC 1000
 filter needs it). The verdict is computed, not written: the largest step whose median ratio is
 within 2 % of 1. Each median carries a 95 % bootstrap interval (designs resampled with
@@ -33,7 +33,7 @@ from pedsafe.signals import Channel, ChannelSet
 from pedsafe.vehicle import VehicleDesign, baseline
 
 STEPS_S = (2.5e-5, 5e-5, 1e-4, 2e-4)
-HIC_TOLERANCE = 0.02  # issue #4: HIC within 2 % of the finest step
+HIC_TOLERANCE = 0.02  # the time-step rule of docs/impact.md: HIC within 2 % of the finest step
 OUT = Path(__file__).resolve().parents[1] / "docs" / "impact_timestep.md"
 N_VARIABLES = 21  # seed Table 9.1
 BOOTSTRAP = 2000  # resamples for the median's interval (percentile bootstrap, Efron 1979)

@@ -83,7 +83,7 @@ def test_an_unstable_time_step_fails_with_a_reason_and_no_numbers(tmp_path, monk
     monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
     res = simulate(baseline(), Scenario(end_time_s=0.06, time_step_s=2e-3, record_rate_hz=500.0))
     assert res.status == "failed"
-    # 2 ms is past the femur bending hinges' 2 / omega limit (~1.15 ms): refused before stepping
+    # 2 ms is past the femur bending hinges' 2 / omega limit (~1.05 ms): refused before stepping
     assert "t = " in res.reason and "stability limit" in res.reason
     assert "femur_bend" in res.reason
     assert len(res.channels) == 0 and res.time.size == 0
@@ -230,7 +230,7 @@ def test_baseline_summary_lists_the_structural_failures(tmp_path, monkeypatch):
 def test_a_sample_of_several_steps_holds_the_state_at_its_label():
     # the same physics (dt 0.05 ms) recorded at 20 kHz (k = 1) and at 10 kHz (k = 2): each 10 kHz
     # sample is the state at the start of its last step, ((i + 1) k - 1) dt, i.e. the 20 kHz
-    # sample with the same label (before session 5 it was labelled i k dt, one step early)
+    # sample with the same label (not i k dt, which would be one step early)
     sc1 = Scenario(end_time_s=0.004, time_step_s=5e-5, record_rate_hz=20_000.0)
     sc2 = Scenario(end_time_s=0.004, time_step_s=5e-5, record_rate_hz=10_000.0)
     r1, r2 = simulate(baseline(), sc1), simulate(baseline(), sc2)

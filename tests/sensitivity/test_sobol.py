@@ -33,7 +33,7 @@ TOL = 0.02
 
 # -- closed forms -------------------------------------------------------------------------------
 def test_ishigami_closed_form_gives_the_published_indices():
-    # the values of issue #7 for a = 7, b = 0.1, to 4 decimals (derivation: docs/sensitivity.md)
+    # the published Ishigami values for a = 7, b = 0.1, to 4 decimals (derivation: docs/sensitivity.md)
     t = ishigami_indices()
     np.testing.assert_allclose(t["S1"], [0.3139, 0.4424, 0.0], atol=5e-5)
     np.testing.assert_allclose(t["ST"], [0.5576, 0.4424, 0.2437], atol=5e-5)

@@ -123,7 +123,7 @@ def test_kroell_mean_curves_absorb_less_than_the_impactor_energy():
         assert 0.3 * energy < work < energy, mode
 
 
-# ---- lateral chest compliance (issue #6 session 3) -------------------------------------------
+# ---- lateral chest compliance ----------------------------------------------------------------
 def test_lateral_thorax_plates_use_their_own_row_and_the_chest_wall_layer():
     """The lateral rib plates use rib_plate_lateral (c = 60 N s/m) and rib_plate_lateral_poly
     (c2 = 8 N s^2/m^2, no cubic spring), both tuned to Viano 1989 (second pass), and a 40 mm
@@ -175,10 +175,10 @@ def test_lateral_rib_plate_force_is_the_linear_spring_plus_the_quadratic_damper(
 @pytest.mark.parametrize(("mode", "signal", "floor"), [
     ("ThoraxL_Viano_4p4mps", "FvsT", 0.57), ("ThoraxL_Viano_4p4mps", "FvsD", 0.45),
     ("ThoraxL_Viano_6p5mps", "FvsT", 0.66), ("ThoraxL_Viano_6p5mps", "FvsD", 0.56)])
-def test_viano_lateral_thorax_ratings_rose_in_the_second_pass(mode, signal, floor):
-    # issue #6 session 3 second pass (c 130 -> 60 N s/m, c2 0 -> 8 N s^2/m^2): ISO/TS 18571
-    # 0.524 / 0.445 / 0.609 / 0.540 before, 0.603 / 0.473 / 0.698 / 0.579 after; the 6.5 m/s
-    # peak +50 % -> +36 % of the corridor mean's
+def test_viano_lateral_thorax_ratings_clear_their_floors(mode, signal, floor):
+    # c 60 N s/m, c2 8 N s^2/m^2 (instead of 130 and 0): ISO/TS 18571 0.603 / 0.473 / 0.698 /
+    # 0.579 instead of 0.524 / 0.445 / 0.609 / 0.540; the 6.5 m/s peak +36 % instead of +50 %
+    # of the corridor mean's (docs/validation/thorax.md)
     r = run_mode(mode)
     (c,) = [c for c in r.comparisons if c.reference.signal == signal]
     assert c.rating.total > floor
@@ -186,7 +186,7 @@ def test_viano_lateral_thorax_ratings_rose_in_the_second_pass(mode, signal, floo
         assert c.peak_error < 0.45
 
 
-# ---- sternal plate (issue #6 session 3, frontal) ---------------------------------------------
+# ---- sternal plate ------------------------------------------------------------------------------
 def _compiled_model():
     import mujoco
 
@@ -262,8 +262,8 @@ def test_kroell_hub_response_rates_fair_against_the_lebarbe_petit_means(mode, d_
 @pytest.mark.parametrize(("mode", "top"), [("ThoraxL_Viano_4p4mps", 3200.0),
                                            ("ThoraxL_Viano_6p5mps", 4000.0)])
 def test_viano_lateral_thorax_peak_is_near_the_corridor(mode, top):
-    # Viano 1989 corridor maxima 3.2 / 4.0 kN; before session 3 the model peaked at 7.2 and
-    # 12.7 kN (+207 / +290 %), the 20 mm layer bottomed out behind two c x v dampers
+    # Viano 1989 corridor maxima 3.2 / 4.0 kN; with a 20 mm chest layer and two c x v dampers
+    # the model peaked at 7.2 and 12.7 kN (+207 / +290 %): the layer bottomed out
     r = run_mode(mode)
     ex = {k: v for k, v, _ in r.extra}
     assert r.status == "ok" and ex["mujoco_warnings"] == 0

@@ -111,7 +111,7 @@ def test_pelvis_aim_is_the_struck_hip_centre_height_and_head_aim_the_head_centre
         s = trunk.mode_setup(mode)
         assert s.target == pytest.approx(data.body("femur_1_left").xpos, abs=1e-9)
         assert s.direction == pytest.approx([1.0, 0.0, 0.0])
-        # the lateral pelvis plate (issue #6 session 3) and the rigid core behind its stop
+        # the lateral pelvis plate and the rigid core behind its stop
         assert set(s.contact_geoms) == {"pelvis_plate_left_geom", "pelvis_geom"}
     for mode in ("HeadF_Melvin_2p0mps", "HeadF_Melvin_5p5mps"):
         s = trunk.mode_setup(mode)
@@ -158,7 +158,7 @@ def test_abdomen_deflection_is_bounded_by_the_impactor_travel(results, mode):
 def test_impactor_force_matches_the_contact_force_impulse(contact, rel):
     # F = m a of the impactor vs the summed contact force on it: two measurements. The tissue
     # force is applied by the rig and is the only force on the impactor slide, so the two agree
-    # to round-off; MuJoCo's native contact force is solver output (3 % before issue #6's tissue)
+    # to round-off; MuJoCo's native contact force is solver output (3 % with rigid native contact)
     from pedsafe.validation.rig import impact_test
 
     s = trunk.mode_setup("AbdomenL_Viano_4p8mps")
@@ -273,8 +273,8 @@ def test_lateral_abdomen_uses_its_own_row_and_flank_layer():
 
 @pytest.mark.parametrize("mode", ["AbdomenL_Viano_4p8mps", "AbdomenL_Viano_6p8mps"])
 def test_lateral_abdomen_peak_is_near_the_corridor(results, mode):
-    # Viano 1989 corridor maxima: 3.0 kN (4.8 m/s), 4.5 kN (6.8 m/s); before session 3 the
-    # model peaked at 5.5 and 8.8 kN. Within +30 % of the upper bound's maximum now.
+    # Viano 1989 corridor maxima: 3.0 kN (4.8 m/s), 4.5 kN (6.8 m/s); with the stiff lateral
+    # abdomen the model peaked at 5.5 and 8.8 kN (docs/validation/trunk.md). Within +30 %.
     top = {"AbdomenL_Viano_4p8mps": 3000.0, "AbdomenL_Viano_6p8mps": 4500.0}[mode]
     x = {name: value for name, value, _ in results[mode].extra}
     assert 0.5 * top <= x["peak_force"] <= 1.3 * top
@@ -282,10 +282,10 @@ def test_lateral_abdomen_peak_is_near_the_corridor(results, mode):
 
 @pytest.mark.parametrize(("mode", "floor"), [("AbdomenL_Viano_4p8mps", 0.50),
                                              ("AbdomenL_Viano_6p8mps", 0.80)])
-def test_lateral_abdomen_rates_against_viano_in_the_second_pass(mode, floor):
-    # issue #6 session 3 second pass (lateral rib c 130 -> 60, c2 8; lateral abdomen c 130 ->
-    # 100, c2 10): ISO/TS 18571 0.476 / 0.834 before, 0.528 / 0.828 after; 4.8 m/s peak
-    # +25 % -> +18 % of the corridor mean's
+def test_lateral_abdomen_rates_against_viano(mode, floor):
+    # lateral rib c 60, c2 8 and lateral abdomen c 100, c2 10 (instead of c 130, c2 0 for
+    # both): ISO/TS 18571 0.528 / 0.828 instead of 0.476 / 0.834; 4.8 m/s peak +18 % instead
+    # of +25 % of the corridor mean's (docs/validation/trunk.md)
     r = trunk.run_mode(mode)
     (c,) = r.comparisons
     assert c.rating.total > floor

@@ -3,7 +3,7 @@
 The vehicle is kinematic (prescribed constant speed, not a MuJoCo body): at time ``t`` the
 profile of :func:`pedsafe.vehicle.profile` (vehicle frame: ``x`` rearward, ``z`` up) lies at
 ``x_world = x_front(t) - x``, ``x_front(t) = front_x0 + v t``, extruded across the width
-``|y - y_centre| <= half_width`` with rounded side edges (the impact contract of issue #4). For each
+``|y - y_centre| <= half_width`` with rounded side edges (the impact contract, docs/impact.md). For each
 listed pedestrian geom (sphere, capsule, ellipsoid) and each profile primitive (segment or
 fillet arc) the contact gives the penetration depth, the deepest point and the outward normal;
 per (geom, vehicle region) the deepest contact is kept, loaded through

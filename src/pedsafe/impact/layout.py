@@ -45,7 +45,7 @@ __all__ = [
     "resolve_geoms",
 ]
 
-#: Contact-force channels a pedestrian geom may feed (the impact contract of issue #4); index =
+#: Contact-force channels a pedestrian geom may feed (the impact contract, docs/impact.md); index =
 #: channel code in userdata, ``-1`` = none (region ``""``).
 CHANNELS: tuple[str, ...] = ("head", "face", "pelvis", "abdomen_t12", "abdomen_l2")
 #: Channels whose contact counts as head contact (head impact time; a face-first strike is a

@@ -1,6 +1,6 @@
 """One impact from design to channels: build, settle, place, step, check, record, summarise.
 
-:func:`simulate` (contract of issue #4) builds a MuJoCo model (ground plane + the pedsafe
+:func:`simulate` (the impact contract of docs/impact.md) builds a MuJoCo model (ground plane + the pedsafe
 pedestrian), settles the stance, places the front end just clear of the struck leg, steps with
 the compiled vehicle contact (:meth:`pedsafe.impact.VehicleContact.install`) and records the
 channels. A run that goes unstable ends with ``status="failed"`` and a reason, never with
@@ -404,7 +404,7 @@ def _spring_stability_limit(model, data) -> dict:
     MuJoCo integrates joint stiffness (and the position-actuator springs) explicitly, so a
     spring of stiffness k on a degree of freedom of effective inertia 1 / (M^-1)_ii is stable
     only for dt < 2 / omega, omega = sqrt(k (M^-1)_ii) (symplectic Euler). The stiffest are
-    the femur bending hinges (about 1.15 ms for the 50th male); past this limit they oscillate
+    the femur bending hinges (about 1.05 ms for the 50th male); past this limit they oscillate
     and, being capped at the fracture moment, do not blow up, so the state checks would not
     see it.
 

@@ -14,7 +14,7 @@ force as its mass times its deceleration. :func:`impact_test` reproduces that in
 * the impactor is a rigid body on a **slide joint** along the impact direction (no gravity on
   it: gravity compensation when ``gravity=True``) started at ``speed_mps``, its face 1 mm
   (:data:`START_GAP_M`) from the first listed geom along the impact line;
-* contact (default ``contact="tissue"``, issue #6) goes **through the struck geom's soft-tissue
+* contact (default ``contact="tissue"``) goes **through the struck geom's soft-tissue
   layer**, the layer the vehicle contact uses (:class:`pedsafe.vehicle.stiffness.SoftTissue`,
   the per-geom rows of ``pedsafe/data/soft_tissue.csv`` via
   :func:`pedsafe.impact.contact.tissue_for`): a penalty contact computed here each step
@@ -29,7 +29,7 @@ force as its mass times its deceleration. :func:`impact_test` reproduces that in
   of mass), equal and opposite on the impactor slide (``qfrc_applied``); frictionless and
   elastic. The impactor touches only the listed geoms (its contype and conaffinity are 0).
   The force starts from zero at first touch (no contact time constant);
-* ``contact="native"`` keeps the rig before issue #6's tissue change: native MuJoCo contact
+* ``contact="native"`` is the rigid-contact alternative: native MuJoCo contact
   through explicit pairs impactor <-> each listed geom, with the stated
   :data:`CONTACT_SOLREF` / :data:`CONTACT_SOLIMP` (a 1 ms time constant, so the first-contact
   force is set by the plate masses and that constant); frictionless by default (smooth
@@ -85,8 +85,8 @@ __all__ = [
 SHAPES = ("disc", "bar", "sphere")
 #: Impactor-pedestrian contact models: ``tissue`` (default: the penalty contact through the
 #: struck geom's soft-tissue layer, :func:`tissue_contact`) and ``native`` (MuJoCo contact
-#: pairs with :data:`CONTACT_SOLREF` / :data:`CONTACT_SOLIMP`, the rig before issue #6's
-#: tissue change).
+#: pairs with :data:`CONTACT_SOLREF` / :data:`CONTACT_SOLIMP`, rigid contact
+#: with a contact time constant).
 CONTACTS = ("tissue", "native")
 #: Initial clearance between the impactor face and the first listed geom [m] (labelled: small
 #: against the deflections, 0.23 ms of flight at 4.3 m/s).
