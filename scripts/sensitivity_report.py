@@ -64,22 +64,33 @@ from pedsafe.sensitivity import (
     SobolResult,
     SobolSample,
     StudyEvaluator,
-    Surrogate,
-    analyze,
-    compare_with_regression,
     design_problem,
-    fit_surrogate,
-    sample,
-    study_outputs,
-    surrogate_sobol,
+)
+from pedsafe.sensitivity.blockwise import (
+    KEY_METRICS,
+    LOSSES,
+    METRIC_SPEED_KPH,
+    OUTPUT_UNITS,
+    OUTPUTS,
+    blockwise_analyze,
+    direct_outputs,
+    direct_sample,
+    doe_outputs,
+    needed_n,
+)
+from pedsafe.sensitivity.crosscheck import (
+    agreement,
+    comparisons,
+    external_check,
+    fit_surrogates,
+    regressions,
+    surrogate_indices,
 )
 from pedsafe.study import LocalExecutor, open_study, run_study
 from pedsafe.study.analysis import EXPOSURE_WEIGHTS, variable_symbols
-from pedsafe.study.regression import stepwise_lm
 from pedsafe.study.run import DEFAULT_END_TIMES_S
 from pedsafe.study.store import simulator_provenance
 from pedsafe.study.timings import add_timing, git_commit, load_timings, total
-from pedsafe.vehicle import design_space
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -93,17 +104,6 @@ DEFAULT_N = 16
 #: The seed's DOE size (§9.2, 250 designs); the quadratic surface has 253 coefficients.
 DEFAULT_DOE = 250
 DEFAULT_WORKERS = 2
-#: The impact speed of the key metrics (seed Table 9.8 reports them at 40 km/h).
-METRIC_SPEED_KPH = 40.0
-#: The three losses of seed §9.1 and the key metrics of issue #7 (HIC, UBrIC, femur / tibia
-#: moments, knee angle; moments as the maximum over positions and sides).
-LOSSES = ("LYLC", "LYLF", "LYLD")
-KEY_METRICS = ("HIC15", "UBrIC_CSDM", "femur_moment_max", "tibia_moment_max", "knee_bending_angle")
-#: The outputs analysed: exposure-weighted losses, then LYLC and the key metrics at 40 km/h.
-OUTPUTS = tuple(f"{m}_weighted" for m in LOSSES) + tuple(f"{m}_40kph" for m in ("LYLC", *KEY_METRICS))
-#: Units of the outputs (SI; life years lost in years).
-OUTPUT_UNITS = {"LYLC": "y", "LYLF": "y", "LYLD": "y", "HIC15": "1 (HIC, g^2.5 s)", "UBrIC_CSDM": "1",
-                "femur_moment_max": "N m", "tibia_moment_max": "N m", "knee_bending_angle": "rad"}
 #: Interval half-widths the page states the base sample size for (the CI scales as 1/sqrt(N)).
 TARGET_HALF_WIDTHS = (0.1, 0.05)
 #: SALib's first-order estimates can be negative at small N (sampling error); they are shown as
@@ -153,13 +153,6 @@ def _complete(path: Path) -> bool:
 # 1. direct Sobol' on the simulator
 
 
-def direct_sample(args) -> tuple[SobolSample, np.random.Generator]:
-    """The Saltelli sample (deterministic in ``--seed`` and ``--n``) and the generator that then
-    seeds the bootstrap of the direct analysis."""
-    rng = np.random.default_rng(args.seed)
-    return sample(design_problem(), args.n, seed=rng), rng
-
-
 def _direct_path(work: Path, speed: float) -> Path:
     return work / f"direct_{speed:g}kph"
 
@@ -185,58 +178,6 @@ def run_direct(work: Path, args, smp: SobolSample, executor, budget: list[int]) 
     return out
 
 
-def direct_outputs(per_speed: dict[float, pd.DataFrame]) -> pd.DataFrame:
-    """The :data:`OUTPUTS` from the per-speed outputs (rows aligned): exposure-weighted losses
-    ``sum_s w_s L_s / sum_s w_s`` and the 40 km/h columns (NaN where a run failed)."""
-    frame = {}
-    wsum = float(sum(EXPOSURE_WEIGHTS.values()))
-    for m in LOSSES:
-        frame[f"{m}_weighted"] = sum(float(w) / wsum * per_speed[float(s)][m].to_numpy(float)
-                                     for s, w in EXPOSURE_WEIGHTS.items())  # fmt: skip
-    y40 = per_speed[METRIC_SPEED_KPH]
-    for m in ("LYLC", *KEY_METRICS):
-        frame[f"{m}_40kph"] = y40[m].to_numpy(float)
-    return pd.DataFrame(frame)
-
-
-def blockwise_analyze(smp: SobolSample, y: pd.DataFrame, *, seed, num_resamples: int) -> tuple[SobolResult, dict]:
-    """Sobol' indices of each column of ``y``, dropping the base rows with a non-finite value.
-
-    Saltelli's estimators are means over the N base rows (each the block A_j, A_B^(1..D)_j, B_j
-    of D + 2 consecutive rows of the sample), so leaving a whole block out keeps them valid on
-    the remaining rows (conditioned on the run succeeding). Returns the result (``n_base``: the
-    planned N) and ``{output: base rows kept}``; an output with fewer than 2 rows left gets no
-    indices.
-    """
-    rng = np.random.default_rng(seed) if not isinstance(seed, np.random.Generator) else seed
-    d = len(smp.problem.free)
-    step = 2 * d + 2 if smp.calc_second_order else d + 2
-    parts, kept, constant = [], {}, []
-    for name in y.columns:
-        v = y[name].to_numpy(float).reshape(smp.n_base, step)
-        ok = np.isfinite(v).all(axis=1)
-        kept[name] = int(ok.sum())
-        if ok.sum() < 2:
-            continue
-        rows = np.repeat(ok, step)
-        sub = SobolSample(smp.problem, smp.x[rows], int(ok.sum()), smp.calc_second_order, smp.seed)
-        res = analyze(sub, pd.DataFrame({name: v[ok].ravel()}), seed=rng, num_resamples=num_resamples)
-        parts.append(res.indices)
-        constant += list(res.constant_outputs)
-    cols = ["output", "variable", "S1", "S1_conf", "ST", "ST_conf"]
-    indices = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=cols)
-    return SobolResult(indices, None, smp.n_base, smp.n_rows, CONF_LEVEL, num_resamples, "direct", tuple(constant)), kept
-
-
-def needed_n(half_width: float, n_now: int, target: float) -> int:
-    """Base sample size (a power of 2) at which a half-width ``half_width`` measured at
-    ``n_now`` base rows shrinks to ``target`` (CI ~ 1/sqrt(N))."""
-    if not (math.isfinite(half_width) and half_width > 0):
-        return n_now
-    n = n_now * (half_width / target) ** 2
-    return int(2 ** math.ceil(math.log2(max(n, 2.0))))
-
-
 # ---------------------------------------------------------------------------------------------
 # 2. DOE and surrogate
 
@@ -256,140 +197,6 @@ def run_doe(work: Path, args, executor, budget: list[int]) -> Path:
     if budget[0] is not None:
         budget[0] = max(budget[0] - new, 0)
     return path
-
-
-def doe_outputs(path: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Normalised designs and the :data:`OUTPUTS` of a study with runs at 25 and 40 km/h."""
-    st = open_study(path)
-    try:
-        speeds = set(st.config.speeds_kph)
-    finally:
-        st.close()
-    need = {float(s) for s in EXPOSURE_WEIGHTS}
-    if not need <= speeds:
-        raise InputError("--doe-study", str(path), "a study with runs at " + " and ".join(f"{s:g}" for s in sorted(need)) + " km/h")
-    per_speed, u = {}, None
-    for s in sorted(need):
-        u, per_speed[s] = study_outputs(path, s, LOSSES + (KEY_METRICS if s == METRIC_SPEED_KPH else ()))
-    y = direct_outputs({s: f.reset_index(drop=True) for s, f in per_speed.items()})
-    y.index = u.index
-    return u, y
-
-
-def fit_surrogates(u: pd.DataFrame, y: pd.DataFrame, seed: int) -> Surrogate:
-    """A ridge quadratic surface per output, each on the designs where that output is finite
-    (nested 5-fold CV, :func:`pedsafe.sensitivity.fit_surrogate`); none for an output with
-    fewer than 2 x 5 such designs or constant over them (its CV R^2 would be 1 by convention)."""
-    surfaces = {}
-    for name in y.columns:
-        keep = y[name].notna().to_numpy()
-        if keep.sum() < 2 * DEFAULT_FOLDS or np.ptp(y.loc[keep, name].to_numpy(float)) == 0:
-            continue
-        s = fit_surrogate(u[keep], y.loc[keep, [name]], degree="quadratic", seed=seed)
-        surfaces[name] = s.surfaces[name]
-    n = int(len(u))
-    return Surrogate(surfaces, tuple(u.columns), f"quadratic response surface (ridge, nested {DEFAULT_FOLDS}-fold CV) on the {n}-design DOE")
-
-
-def external_check(sur: Surrogate, x: np.ndarray, y: pd.DataFrame) -> pd.DataFrame:
-    """Surrogate predictions at the direct rows (designs not in its fit) vs the simulator:
-    ``output, n, r2, rmse`` (R^2 = 1 - SSE / SST over the finite rows)."""
-    rows = []
-    for name in sur.outputs:
-        obs = y[name].to_numpy(float)
-        ok = np.isfinite(obs)
-        if ok.sum() < 3:
-            rows.append(dict(output=name, n=int(ok.sum()), r2=np.nan, rmse=np.nan))
-            continue
-        pred = sur.surfaces[name].predict(x[ok])
-        sse = float(((obs[ok] - pred) ** 2).sum())
-        sst = float(((obs[ok] - obs[ok].mean()) ** 2).sum())
-        rows.append(dict(output=name, n=int(ok.sum()), r2=1.0 - sse / sst if sst > 0 else np.nan,
-                         rmse=math.sqrt(sse / ok.sum())))  # fmt: skip
-    return pd.DataFrame(rows, columns=["output", "n", "r2", "rmse"])
-
-
-def surrogate_indices(sur: Surrogate, args) -> tuple[SobolResult | None, list[str], dict[str, float]]:
-    """Sobol' on the surrogate for the outputs that pass :data:`MIN_CV_R2`; returns the result
-    (None if none passed), the accepted outputs and ``{refused output: CV R^2}``."""
-    accepted = [k for k in sur.outputs if sur.surfaces[k].cv.r2 >= MIN_CV_R2]
-    refused = {k: sur.surfaces[k].cv.r2 for k in sur.outputs if k not in accepted}
-    if not accepted:
-        return None, [], refused
-    res = surrogate_sobol(sur, design_problem(), args.surrogate_n, seed=np.random.default_rng(args.seed + 1),
-                          outputs=accepted, num_resamples=args.resamples)  # fmt: skip
-    return res, accepted, refused
-
-
-# ---------------------------------------------------------------------------------------------
-# 3. regression
-
-
-def regressions(u: pd.DataFrame, y: pd.DataFrame) -> dict:
-    """Stepwise regression of #5 (MATLAB stepwiselm defaults) of each output on the DOE, on the
-    normalised variables named v1..v21 as the study report does: ``{output: (result, sd_y)}``."""
-    sym = variable_symbols()
-    out = {}
-    for name in y.columns:
-        keep = y[name].notna().to_numpy()
-        if keep.sum() < 3:
-            continue
-        x = pd.DataFrame(u.loc[keep, list(sym)].to_numpy(float), columns=list(sym.values()))
-        yy = y.loc[keep, name].to_numpy(float)
-        out[name] = (stepwise_lm(x, yy), float(np.std(yy, ddof=1)), x.std(ddof=1).to_numpy())
-    return out
-
-
-def standardised_slopes(reg, sd_y: float, sd_u: np.ndarray) -> pd.Series:
-    """Standardised slope of each variable at the centre of the box, ``b_i sd(u_i) / sd(y)``,
-    where ``b_i = a_i + (1/2) sum_j A_ij`` is the regression polynomial's derivative at u = 1/2
-    (``a_i`` the linear, ``A_ij`` the interaction coefficients); 0 for a variable not in the
-    model. Index: variable names, Table 9.1 order."""
-    sp = design_space()
-    names = [v.name for v in sp.variables]
-    index = {v.symbol: i for i, v in enumerate(sp.variables)}
-    b = np.zeros(len(names))
-    for term, est in reg.coefficients["estimate"].items():
-        if term == "(Intercept)":
-            continue
-        parts = [index[p] for p in str(term).split(":")]
-        if len(parts) == 1:
-            b[parts[0]] += est
-        else:
-            for p in parts:
-                b[p] += 0.5 * est
-    return pd.Series(b * sd_u / sd_y if sd_y > 0 else np.nan, index=names)
-
-
-def comparisons(result: SobolResult | None, regs: dict) -> dict[str, pd.DataFrame]:
-    """``compare_with_regression`` of every output of ``result`` that has a regression, with
-    the standardised slope column ``regression_slope_std`` added."""
-    out = {}
-    if result is None:
-        return out
-    for name in result.outputs:
-        if name not in regs or name in result.constant_outputs:
-            continue
-        reg, sd_y, sd_u = regs[name]
-        cmp = compare_with_regression(result, name, reg)
-        cmp["regression_slope_std"] = standardised_slopes(reg, sd_y, sd_u).reindex(cmp.index)
-        out[name] = cmp
-    return out
-
-
-def agreement(cmp: pd.DataFrame) -> dict:
-    """Summary of one comparison: influential sets, agreement count and Spearman correlation of
-    the Sobol' ST with the regression polynomial's ST."""
-    from scipy.stats import spearmanr
-
-    sob = list(cmp.index[cmp["sobol_influential"]])
-    reg = list(cmp.index[cmp["regression_influential"]])
-    rho = spearmanr(cmp["ST"], cmp["regression_ST"]).statistic if cmp["regression_ST"].std() > 0 else np.nan
-    neither = int((~cmp["sobol_influential"] & ~cmp["regression_influential"]).sum())
-    return {"sobol": sob, "regression": reg, "both": [v for v in sob if v in reg], "agree": int(cmp["agree"].sum()),
-            "neither": neither,
-            "n": len(cmp), "spearman": float(rho), "top_sobol": cmp["ST"].idxmax(),
-            "top_regression": cmp["regression_ST"].idxmax() if cmp["regression_ST"].max() > 0 else "none"}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -722,9 +529,9 @@ def write_page(page: Path, work: Path, args, parts: dict, figures: dict, command
         reg = regs[o][0]
         a = agreement(c)
         summaries[o] = a
-        lines.append(f"| {o} | {len(reg.terms)} | {reg.r_squared:.3f} | {', '.join(_short(a['sobol'])) or 'none'} | "
-                     f"{', '.join(_short(a['regression'])) or 'none'} | {', '.join(_short(a['both'])) or 'none'} | "
-                     f"{a['agree']} | {_f(a['spearman'], 2)} | {_short([a['top_sobol']])[0]} / {_short([a['top_regression']])[0]} |")
+        lines.append(f"| {o} | {len(reg.terms)} | {reg.r_squared:.3f} | {', '.join(_short(a.sobol)) or 'none'} | "
+                     f"{', '.join(_short(a.regression)) or 'none'} | {', '.join(_short(a.both)) or 'none'} | "
+                     f"{a.agree} | {_f(a.spearman, 2)} | {_short([a.top_sobol])[0]} / {_short([a.top_regression])[0]} |")
     lines += ["", f"![Direct Sobol' vs regression]({_rel(figures['comparison'], page)})", ""]
     lead = OUTPUTS[0]
     for o, c, label in ((lead, cmps.get(lead), "direct"), (lead, cmps_sur.get(lead), "surrogate")):
@@ -732,20 +539,20 @@ def write_page(page: Path, work: Path, args, parts: dict, figures: dict, command
             lines += _comparison_table(o, c, label)
     lines += ["Where they agree (generated from the tables; every output's per-variable table is in the appendix):", ""]
     for o, a in summaries.items():
-        same_top = a["top_sobol"] == a["top_regression"]
-        lines.append(f"- {o}: {a['agree']} of {a['n']} variables agree ({len(a['both'])} influential by both, "
-                     f"{a['neither']} by neither); the two methods "
+        same_top = a.top_sobol == a.top_regression
+        lines.append(f"- {o}: {a.agree} of {a.n} variables agree ({len(a.both)} influential by both, "
+                     f"{a.neither} by neither); the two methods "
                      + ("name the same most important variable" if same_top else "name different most important variables")
-                     + f" ({_short([a['top_sobol']])[0]} / {_short([a['top_regression']])[0]}); influential by both: "
-                     + (", ".join(_short(a["both"])) or "none") + "; Sobol' only: "
-                     + (", ".join(_short([v for v in a["sobol"] if v not in a["both"]])) or "none") + "; regression only: "
-                     + (", ".join(_short([v for v in a["regression"] if v not in a["both"]])) or "none") + ".")
+                     + f" ({_short([a.top_sobol])[0]} / {_short([a.top_regression])[0]}); influential by both: "
+                     + (", ".join(_short(a.both)) or "none") + "; Sobol' only: "
+                     + (", ".join(_short([v for v in a.sobol if v not in a.both])) or "none") + "; regression only: "
+                     + (", ".join(_short([v for v in a.regression if v not in a.both])) or "none") + ".")
     if cmps_sur:
         lines += ["", "With the accepted surrogates' indices instead of the direct ones:", ""]
         for o, c in cmps_sur.items():
             a = agreement(c)
-            lines.append(f"- {o}: {a['agree']} of {a['n']} agree, Spearman {_f(a['spearman'], 2)}, influential by both: "
-                         + (", ".join(_short(a["both"])) or "none") + ".")
+            lines.append(f"- {o}: {a.agree} of {a.n} agree, Spearman {_f(a.spearman, 2)}, influential by both: "
+                         + (", ".join(_short(a.both)) or "none") + ".")
     others = [(o, c, "direct") for o, c in cmps.items() if o != lead] + [(o, c, "surrogate") for o, c in cmps_sur.items() if o != lead]
     if others:
         lines += ["", "## Appendix: per-variable comparison of the other outputs", ""]
@@ -813,13 +620,14 @@ def analyse(work: Path, args, smp: SobolSample, rng, per_speed: dict, doe: Path)
     direct, kept = blockwise_analyze(smp, y_direct, seed=rng, num_resamples=args.resamples)
     times["direct_analysis"] = time.perf_counter() - t
     t = time.perf_counter()
-    u, y = doe_outputs(doe)
+    u, y = doe_outputs(doe, field="--doe-study")
     sur = fit_surrogates(u, y, args.seed)
     cv = sur.cv_table() if sur.outputs else pd.DataFrame(columns=_CV_COLUMNS)
     ext = external_check(sur, smp.x, y_direct)
     times["surrogate_fit"] = time.perf_counter() - t
     t = time.perf_counter()
-    sres, accepted, refused = surrogate_indices(sur, args)
+    sres, accepted, refused = surrogate_indices(sur, args.surrogate_n, seed=np.random.default_rng(args.seed + 1),
+                                                num_resamples=args.resamples)
     times["surrogate_sobol"] = time.perf_counter() - t
     t = time.perf_counter()
     regs = regressions(u, y)
@@ -851,7 +659,7 @@ def main(argv=None) -> int:
     work = args.work
     work.mkdir(parents=True, exist_ok=True)
     command = "python scripts/sensitivity_report.py " + " ".join(sys.argv[1:] if argv is None else argv)
-    smp, rng = direct_sample(args)
+    smp, rng = direct_sample(args.n, args.seed)
     budget = [args.max_runs]
     with LocalExecutor(args.workers, "processes") as ex:
         print(f"direct: N = {args.n}, {smp.n_rows} rows x {len(args.end_times)} speeds ...", flush=True)
