@@ -36,133 +36,29 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, replace
 from pathlib import Path
 
 import pedsafe
-from pedsafe.assessment import assess
-from pedsafe.impact import Scenario, simulate, simulator_settings
+from pedsafe.impact import simulator_settings
 from pedsafe.provenance import provenance
-from pedsafe.scatter import spread
-from pedsafe.validation.seed_designs import seed_designs
-from pedsafe.vehicle import baseline
+from pedsafe.validation.robustness import (
+    QUANTITIES,
+    cases,
+    checks,
+    nominal_runs,
+    run_case,
+    set_stats,
+    version_diff,
+    warm_up,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = ROOT / "docs" / "validation" / "robustness.md"
-SPEEDS_KPH = (25.0, 40.0)
-#: Speed offsets of the ``speed`` set, m/s (issue 15: +-0.2 m/s, 5 values).
-SPEED_OFFSETS_MPS = (-0.2, -0.1, 0.0, 0.1, 0.2)
-#: Lateral offsets of the ``lateral`` set, m (issue 15: +-10 mm).
-LATERAL_OFFSETS_M = (-0.010, 0.0, 0.010)
-#: Time steps of the ``time step`` set, s (the default and the finer step of
-#: docs/impact_timestep.md).
-TIME_STEPS_S = (1e-4, 5e-5)
-_KPH_PER_MPS = 3.6
-#: Acceptance of issue 15: max/min over the speed set, and relative difference between MuJoCo
-#: versions.
-HIC15_RATIO_MAX, LYLC_RATIO_MAX = 1.3, 1.05
-HIC15_VERSION_TOL, LYLC_VERSION_TOL = 0.10, 0.02
 QUICK_SAMPLES = 2000
-#: Simulated time of the warm-up run, s (a few steps are enough to settle and compile).
-WARM_UP_END_S = 0.005
-
-#: Reported quantities: (key, label). Moments are the largest of the three sites (both sides),
-#: as in docs/validation/baseline.md; UBrIC is pedsafe's UBrIC_CSDM (the seed's Eq 4.4), Cmax the
-#: thorax a-p Cmax (seed Table 9.8's thorax row).
-QUANTITIES = (("HIC15", "HIC15"), ("UBrIC", "UBrIC (CSDM)"), ("Nij", "Nij"), ("Cmax", "Cmax a-p"),
-              ("femur_moment", "femur moment"), ("tibia_moment", "tibia moment"),
-              ("head_impact_time_s", "head impact time"),
-              ("LYLF", "LYLF"), ("LYLD", "LYLD"), ("LYLC", "LYLC"))
-_SITES = ("proximal", "mid", "distal")
-
-
-@dataclass(frozen=True)
-class Case:
-    label: str
-    speed_kph: float
-
-
-def designs() -> dict[str, object]:
-    out = {"baseline": baseline()}
-    out.update({f"seed {k}": d for k, d in seed_designs().items()})
-    return out
-
-
-def cases(quick: bool) -> list[Case]:
-    if quick:
-        return [Case("baseline", 40.0)]
-    return [Case(label, v) for label in designs() for v in SPEEDS_KPH]
-
-
-def values(result, a) -> dict[str, float]:
-    m = a.metrics
-    nan = math.nan
-
-    def peak(prefix):
-        vals = [m[f"{prefix}_{s}"] for s in _SITES if f"{prefix}_{s}" in m]
-        return max(vals) if vals else nan
-
-    hit = result.summary.get("head_impact_time_s")
-    return {"HIC15": m.get("HIC15", nan), "UBrIC": m.get("UBrIC_CSDM", nan), "Nij": m.get("Nij", nan),
-            "Cmax": m.get("Cmax_ap", nan), "femur_moment": peak("femur_moment"),
-            "tibia_moment": peak("tibia_moment"),
-            "head_impact_time_s": nan if hit is None else float(hit),
-            "LYLF": a.loss.LYLF, "LYLD": a.loss.LYLD, "LYLC": a.loss.LYLC}
-
-
-def run_one(design, scenario, samples, seed) -> dict:
-    t0 = time.perf_counter()
-    r = simulate(design, scenario)
-    row = {"status": r.status, "reason": r.reason, "values": {}}
-    if r.ok:
-        row["values"] = values(r, assess(r.channels, samples=samples, seed=seed))
-    row["wall_s"] = time.perf_counter() - t0
-    return row
-
-
-def run_case(case: Case, samples: int, seed: int, log) -> dict:
-    """Every run of one (design, speed) case in this interpreter, by set."""
-    d = designs()[case.label]
-    nominal = Scenario(speed_kph=case.speed_kph)
-    cache: dict[tuple, dict] = {}
-
-    def get(sc):
-        key = (sc.speed_kph, sc.lateral_offset_m, sc.time_step_s)
-        if key not in cache:
-            cache[key] = run_one(d, sc, samples, seed)
-            log(f"  {case.label} {case.speed_kph:g} km/h: v {sc.speed_kph:.2f} km/h, y "
-                f"{sc.lateral_offset_m * 1e3:+.0f} mm, dt {sc.time_step_s * 1e3:g} ms -> "
-                f"{cache[key]['status']} ({cache[key]['wall_s']:.1f} s)")
-        return cache[key]
-
-    sets = {
-        "speed": [get(replace(nominal, speed_kph=case.speed_kph + _KPH_PER_MPS * dv)) for dv in SPEED_OFFSETS_MPS],
-        "lateral": [get(replace(nominal, lateral_offset_m=dy)) for dy in LATERAL_OFFSETS_M],
-        "time step": [get(replace(nominal, time_step_s=dt)) for dt in TIME_STEPS_S],
-    }
-    return {"label": case.label, "speed_kph": case.speed_kph, "sets": sets, "nominal": get(nominal)}
-
-
-def warm_up() -> None:
-    """One short run, so the timed runs do not include settling the pedestrian (once per process)
-    or compiling the contact callback."""
-    simulate(baseline(), Scenario(end_time_s=WARM_UP_END_S))
-
-
-def nominal_runs(quick: bool, samples: int, seed: int) -> dict:
-    """The nominal run of every case, for the comparison between interpreters (``--worker``)."""
-    prov = provenance(simulator_settings())
-    warm_up()
-    out = []
-    for c in cases(quick):
-        out.append({"label": c.label, "speed_kph": c.speed_kph,
-                    "run": run_one(designs()[c.label], Scenario(speed_kph=c.speed_kph), samples, seed)})
-    return {"provenance": prov.to_json_dict(), "runs": out}
 
 
 def other_interpreter(python: str, quick: bool, samples: int, seed: int) -> dict:
@@ -183,26 +79,7 @@ def other_interpreter(python: str, quick: bool, samples: int, seed: int) -> dict
     return json.loads(done.stdout)
 
 
-# -- statistics and report ------------------------------------------------------------------------
-def set_stats(runs: list[dict]) -> dict:
-    ok = [r for r in runs if r["status"] == "ok"]
-    stats = {k: spread([r["values"][k] for r in ok]).to_json_dict() for k, _ in QUANTITIES}
-    # every run gave the same numbers to the last bit (NaN equal to NaN): the set moved nothing
-    keys = [json.dumps(r["values"], sort_keys=True, allow_nan=True) for r in ok]
-    return {"runs": len(runs), "failed": len(runs) - len(ok), "stats": stats,
-            "wall_s_per_run": sum(r["wall_s"] for r in runs) / max(1, len(runs)),
-            "identical": len(ok) == len(runs) > 1 and len(set(keys)) == 1}
-
-
-def version_diff(mine: dict, theirs: dict) -> dict:
-    """Relative difference other / this - 1 of each quantity's nominal value."""
-    out = {}
-    for k, _ in QUANTITIES:
-        a, b = mine["values"].get(k, math.nan), theirs["values"].get(k, math.nan)
-        out[k] = b / a - 1.0 if (math.isfinite(a) and math.isfinite(b) and a != 0) else None
-    return out
-
-
+# -- report ------------------------------------------------------------------------------------
 def _f(v, spec):
     return "n/a" if v is None else format(v, spec)
 
@@ -213,26 +90,6 @@ def _stat_cell(st: dict, key: str) -> str:
         return "n/a"
     scale = 1e3 if key == "head_impact_time_s" else 1.0
     return f"{s['median'] * scale:.4g}; {_f(s['ratio'], '.3f')}; {_f(s['cv'], '.1%')}"
-
-
-def checks(result: dict) -> list[tuple[str, str, str, bool | None]]:
-    """(case, check, value, passed) of the issue's acceptance criteria."""
-    out = []
-    for c in result["cases"]:
-        name = f"{c['label']} {c['speed_kph']:g} km/h"
-        st = c["stats"]["speed"]["stats"]
-        for key, lim in (("HIC15", HIC15_RATIO_MAX), ("LYLC", LYLC_RATIO_MAX)):
-            r = st[key]["ratio"]
-            out.append((name, f"{key} max/min over ±0.2 m/s <= {lim:g}", _f(r, ".3f"),
-                        None if r is None else r <= lim))
-        diff = c.get("version_diff")
-        if diff is not None:
-            for key, tol in (("HIC15", HIC15_VERSION_TOL), ("LYLC", LYLC_VERSION_TOL)):
-                d = diff[key]
-                out.append((name, f"{key} other MuJoCo vs this within {tol:.0%}",
-                            _f(None if d is None else 100 * d, "+.1f") + (" %" if d is not None else ""),
-                            None if d is None else abs(d) <= tol))
-    return out
 
 
 def markdown(result: dict) -> str:

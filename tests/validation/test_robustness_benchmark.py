@@ -2,43 +2,37 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import pedsafe
 from pedsafe.assessment import assess
 from pedsafe.impact import Scenario, simulate
+from pedsafe.validation.robustness import HIC15_RATIO_MAX, checks
 from pedsafe.vehicle import baseline
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "robustness.py"
 
 
 @pytest.fixture(scope="module")
-def bench():
-    spec = importlib.util.spec_from_file_location("robustness_benchmark", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    try:
-        spec.loader.exec_module(mod)
-        yield mod
-    finally:
-        sys.modules.pop(spec.name, None)
-
-
-@pytest.fixture(scope="module")
-def quick(bench, tmp_path_factory):
+def quick(tmp_path_factory):
     d = tmp_path_factory.mktemp("robust")
+    src = str(Path(pedsafe.__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH")) if p)}
     # the same interpreter as the "other MuJoCo": the comparison must then be exact
-    assert bench.main(["--quick", "--python", sys.executable, "--out", str(d / "r.md"),
-                       "--json", str(d / "r.json")]) == 0
+    done = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--python", sys.executable, "--out", str(d / "r.md"),
+                           "--json", str(d / "r.json")], capture_output=True, text=True, env=env, timeout=900)
+    assert done.returncode == 0, done.stderr
     return json.loads((d / "r.json").read_text()), (d / "r.md").read_text()
 
 
-def test_quick_runs_every_set_of_the_baseline_at_40(bench, quick):
+def test_quick_runs_every_set_of_the_baseline_at_40(quick):
     result, text = quick
     (case,) = result["cases"]
     assert (case["label"], case["speed_kph"]) == ("baseline", 40.0)
@@ -47,7 +41,7 @@ def test_quick_runs_every_set_of_the_baseline_at_40(bench, quick):
     assert "## Acceptance (issue 15)" in text and "| baseline 40 km/h | speed |" in text
 
 
-def test_statistics_are_those_of_the_runs(bench, quick):
+def test_statistics_are_those_of_the_runs(quick):
     result, _ = quick
     case = result["cases"][0]
     hic = [r["values"]["HIC15"] for r in case["sets"]["speed"]]
@@ -55,8 +49,8 @@ def test_statistics_are_those_of_the_runs(bench, quick):
     assert st["median"] == pytest.approx(np.median(hic), rel=1e-12)
     assert st["ratio"] == pytest.approx(max(hic) / min(hic), rel=1e-12)
     assert st["cv"] == pytest.approx(np.std(hic, ddof=1) / np.mean(hic), rel=1e-12)
-    ratio_row = [r for r in bench.checks(result) if r[1].startswith("HIC15 max/min")][0]
-    assert ratio_row[3] == (st["ratio"] <= bench.HIC15_RATIO_MAX)
+    ratio_row = [r for r in checks(result) if r[1].startswith("HIC15 max/min")][0]
+    assert ratio_row[3] == (st["ratio"] <= HIC15_RATIO_MAX)
 
 
 def test_nominal_run_equals_the_public_api(quick):
