@@ -47,6 +47,7 @@ from pedsafe.errors import InputError
 from pedsafe.optimize import Algorithm, DesignProblem, Termination, run_optimisation
 from pedsafe.optimize.algorithms import DEFAULT_POP_SIZE
 from pedsafe.optimize.run import doe_candidates
+from pedsafe.optimize.warmstart import start_point, start_population
 from pedsafe.study import LocalExecutor, run_study
 from pedsafe.study.run import DEFAULT_END_TIMES_S
 from pedsafe.study.store import simulator_provenance
@@ -86,43 +87,13 @@ def run_doe(work: Path, args, executor) -> dict:
     return s.to_json_dict()
 
 
-def start_point(work: Path, problem: DesignProblem, simulator: str) -> tuple[float, ...]:
-    """CMA-ES start: the DOE design of least exposure-weighted loss of the problem's objective
-    (the study's own scoring, the designs ok at both speeds), normalised."""
-    doe = doe_candidates(work / "doe", problem, simulator)
-    i = int(np.argmin(doe.weighted[problem.objective]))
-    return tuple(float(v) for v in doe.u[i])
-
-
-def start_population(work: Path, problem: DesignProblem, simulator: str, size: int) -> tuple[tuple[float, ...], ...]:
-    """NSGA-II warm start: the ``size`` DOE designs first in non-dominated order of the
-    problem's (LYLF, LYLD) exposure-weighted losses (front by front; within the last front
-    taken, by crowding distance, as NSGA-II's own survival ranks them), normalised."""
-    from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
-    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
-
-    doe = doe_candidates(work / "doe", problem, simulator)
-    F = np.column_stack([doe.weighted["LYLF"], doe.weighted["LYLD"]])
-    if len(F) < size:
-        raise SystemExit(f"--start doe: the DOE has {len(F)} scored designs, fewer than the population {size}")
-    picked: list[int] = []
-    for front in NonDominatedSorting().do(F):
-        if len(picked) + len(front) <= size:
-            picked += [int(i) for i in front]
-            continue
-        crowd = calc_crowding_distance(F[front])
-        picked += [int(front[i]) for i in np.argsort(-crowd, kind="stable")[: size - len(picked)]]
-        break
-    return tuple(tuple(float(v) for v in doe.u[i]) for i in picked)
-
-
 def run_one(work: Path, name: str, objective: str, algorithm: str, args, executor):
     """Step 2-3 for one run: optimise, re-score the optima, compare with the DOE (resumable)."""
     problem = DesignProblem(objective, speeds_kph=tuple(args.end_times), weights=args.weights)
-    x0 = start_point(work, problem, args.simulator) if (algorithm == "cmaes" and args.start == "doe") else None
+    x0 = start_point(work / "doe", problem, args.simulator) if (algorithm == "cmaes" and args.start == "doe") else None
     initial = None
     if algorithm == "nsga2" and args.start == "doe":
-        initial = start_population(work, problem, args.simulator, args.pop_size or DEFAULT_POP_SIZE)
+        initial = start_population(work / "doe", problem, args.simulator, args.pop_size or DEFAULT_POP_SIZE)
     algo = Algorithm(algorithm, pop_size=args.pop_size, x0=x0, initial=initial)
     t = time.perf_counter()
     r = run_optimisation(work / name, problem, algorithm=algo, termination=Termination(max_evaluations=args.budget),

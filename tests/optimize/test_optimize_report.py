@@ -1,29 +1,39 @@
-"""scripts/optimize_report.py on tiny budgets: the pieces, the page, resume, bad options.
+"""scripts/optimize_report.py run as a program on tiny budgets: the page, the warm starts it
+stored, resume, bad options.
 
 The fast test uses the synthetic test double (the page then says so); the MuJoCo one (the real
-problem, 0.05 s end time) is marked slow.
+problem, 0.05 s end time) is marked slow. The warm starts themselves are tested in
+``test_warmstart.py``.
 """
 
-import importlib.util
 import json
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from pedsafe.errors import InputError
+import pedsafe
+from pedsafe.optimize import DesignProblem
+from pedsafe.optimize.warmstart import start_point
 
 SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "optimize_report.py"
+#: The script's defaults of the full run (its DEFAULT_DOE, DEFAULT_BUDGET), which the page states.
+DEFAULT_DOE, DEFAULT_BUDGET = 100, 160
 
 
-@pytest.fixture(scope="module")
-def report():
-    spec = importlib.util.spec_from_file_location("optimize_report", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def _run(*args) -> subprocess.CompletedProcess:
+    """The script in a fresh interpreter importing this pedsafe; fails on a traceback."""
+    src = str(Path(pedsafe.__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH")) if p)}
+    done = subprocess.run([sys.executable, str(SCRIPT), *map(str, args)], capture_output=True, text=True, env=env,
+                          timeout=900)
+    assert "Traceback" not in done.stderr, done.stderr
+    return done
 
 
 def _args(tmp, *extra):
@@ -33,16 +43,16 @@ def _args(tmp, *extra):
 
 
 @pytest.fixture(scope="module")
-def synthetic_run(report, tmp_path_factory):
+def synthetic_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("optrep")
-    assert report.main(_args(tmp, "--simulator", "synthetic")) == 0
+    assert _run(*_args(tmp, "--simulator", "synthetic")).returncode == 0
     return tmp
 
 
-def test_page_states_every_run_and_a_verdict_per_optimum(report, synthetic_run):
+def test_page_states_every_run_and_a_verdict_per_optimum(synthetic_run):
     page = (synthetic_run / "optimization.md").read_text()
     assert "TEST DOUBLE" in page
-    assert f"--doe {report.DEFAULT_DOE} --budget {report.DEFAULT_BUDGET} --workers 2" in page  # defaults stated
+    assert f"--doe {DEFAULT_DOE} --budget {DEFAULT_BUDGET} --workers 2" in page  # defaults stated
     rows = re.findall(r"^\| (fatality|disability|combined|pareto) \((LYLF|LYLD|LYLC|pareto)\) \| (cmaes|nsga2) \| (\d+) \((\d+)\)",
                       page, flags=re.M)
     assert [r[0] for r in rows] == ["fatality", "disability", "combined", "pareto"]
@@ -75,45 +85,20 @@ def test_verdicts_follow_the_rescored_numbers(synthetic_run):
             assert c["study"] == str(synthetic_run / "work" / "doe")
 
 
-def test_cmaes_starts_at_the_best_doe_design(report, synthetic_run):
-    from pedsafe.optimize import DesignProblem
-    from pedsafe.study import open_study
-    from pedsafe.study.analysis import exposure_weighted
-
-    st = open_study(synthetic_run / "work" / "doe")
-    ew = exposure_weighted(st.losses(), {25.0: 4.0, 40.0: 1.0}, ("LYLF",))
-    u, _ = st.design_values()
-    st.close()
-    x0 = report.start_point(synthetic_run / "work", DesignProblem("LYLF"), "synthetic")
-    np.testing.assert_array_equal(x0, u[int(ew["LYLF"].idxmin())])
-    plan = json.loads((synthetic_run / "work" / "fatality" / "optimize.json").read_text())
-    assert plan["algorithm"]["x0"] == list(x0)
-
-
-def test_nsga2_starts_from_the_doe_front(report, synthetic_run):
-    """No DOE design left out dominates one taken; the stored plan holds the rows."""
-    from pedsafe.optimize import DesignProblem
-    from pedsafe.optimize.run import doe_candidates
-
+def test_the_stored_plans_start_from_the_doe(synthetic_run):
+    """CMA-ES's x0 is the best DOE design of its objective; NSGA-II's first population (--pop-size
+    4) is the whole 4-design DOE."""
     work = synthetic_run / "work"
-    problem = DesignProblem("pareto")
-    doe = doe_candidates(work / "doe", problem, "synthetic")
-    F = np.column_stack([doe.weighted["LYLF"], doe.weighted["LYLD"]])
-    rows = report.start_population(work, problem, "synthetic", 2)
-    taken = [int(np.flatnonzero((doe.u == np.array(r)).all(axis=1))[0]) for r in rows]
-    assert len(set(taken)) == 2
-    for j in set(range(len(F))) - set(taken):
-        for i in taken:
-            assert not (np.all(F[j] <= F[i]) and np.any(F[j] < F[i])), (j, i)
+    for name, objective in (("fatality", "LYLF"), ("disability", "LYLD"), ("combined", "LYLC")):
+        plan = json.loads((work / name / "optimize.json").read_text())
+        assert plan["algorithm"]["x0"] == list(start_point(work / "doe", DesignProblem(objective), "synthetic"))
     plan = json.loads((work / "pareto" / "optimize.json").read_text())
-    assert len(plan["algorithm"]["initial"]) == 4  # --pop-size 4: the whole 4-design DOE
-    with pytest.raises(SystemExit, match="fewer than the population"):
-        report.start_population(work, problem, "synthetic", 5)
+    assert len(plan["algorithm"]["initial"]) == 4
 
 
-def test_rerun_resumes_from_the_ledgers(report, synthetic_run):
+def test_rerun_resumes_from_the_ledgers(synthetic_run):
     before = {n: pd.read_csv(synthetic_run / "work" / n / "evaluations.csv") for n in ("combined", "pareto")}
-    assert report.main(_args(synthetic_run, "--simulator", "synthetic")) == 0
+    assert _run(*_args(synthetic_run, "--simulator", "synthetic")).returncode == 0
     timings = json.loads((synthetic_run / "work" / "timings.json").read_text())
     assert [e["new_runs"] for e in timings["doe"]] == [8, 0]
     for n in ("fatality", "disability", "combined", "pareto"):
@@ -124,15 +109,16 @@ def test_rerun_resumes_from_the_ledgers(report, synthetic_run):
 
 @pytest.mark.parametrize(("args", "field"), [(("--doe", "0"), "--doe"), (("--end-time", "25=0.2"), "--end-time"),
                                              (("--budget", "0"), "--budget")])
-def test_bad_options_are_named(report, tmp_path, args, field):
-    with pytest.raises(InputError) as e:
-        report.parse_args(_args(tmp_path, *args))
-    assert e.value.field == field
+def test_bad_options_are_named(tmp_path, args, field):
+    done = _run(*_args(tmp_path, *args))
+    assert done.returncode == 2
+    assert done.stderr.startswith(f"optimize_report: error: {field}: got ")
+    assert not (tmp_path / "work").exists()  # refused before anything is written
 
 
 @pytest.mark.slow
-def test_real_mujoco_problem_on_a_tiny_budget(report, tmp_path):
-    assert report.main(_args(tmp_path, "--end-time", "25=0.05,40=0.05", "--workers", "2")) == 0
+def test_real_mujoco_problem_on_a_tiny_budget(tmp_path):
+    assert _run(*_args(tmp_path, "--end-time", "25=0.05,40=0.05", "--workers", "2")).returncode == 0
     page = (tmp_path / "optimization.md").read_text()
     assert "TEST DOUBLE" not in page and "`pedsafe.impact.simulate_run`" in page
     assert len(re.findall(r"^- \w+ run: \w+_optimal (beats|does not beat)", page, flags=re.M)) == 6
