@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +13,7 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
+import pedsafe
 from pedsafe.cli import validate as validate_cli
 from pedsafe.validation import report as report_mod
 from pedsafe.validation.modes import ModeSpec
@@ -117,15 +120,18 @@ def test_wholebody_section_with_a_short_run(monkeypatch, tmp_path):
     assert "ligament `knee_valgus_right` at" in text
 
 
-def test_script_regenerates_a_report(monkeypatch, tmp_path):
-    monkeypatch.setattr(report_mod, "component_modes", lambda: FAKE[:1])
-    monkeypatch.setattr(report_mod, "missing_families", lambda: ())
-    path = Path(__file__).resolve().parents[2] / "scripts" / "validation_report.py"
-    spec = importlib.util.spec_from_file_location("validation_report_script", path)
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    assert script.main(["--out", str(tmp_path), "--skip-wholebody"]) == 0
-    assert "python scripts/validation_report.py --out" in (tmp_path / "report.md").read_text()
+def test_script_regenerates_a_report(tmp_path):
+    # the script as a program (no patched modes): one quick real mode, no whole-body run
+    script = Path(__file__).resolve().parents[2] / "scripts" / "validation_report.py"
+    src = str(Path(pedsafe.__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH")) if p)}
+    done = subprocess.run([sys.executable, str(script), "--out", str(tmp_path), "--modes", "HeadF_Melvin_2p0mps",
+                           "--skip-wholebody"], capture_output=True, text=True, env=env, timeout=600)
+    assert done.returncode == 0, done.stderr
+    text = (tmp_path / "report.md").read_text()
+    assert f"python scripts/validation_report.py --out {tmp_path} --modes HeadF_Melvin_2p0mps --skip-wholebody" in text
+    (mode,) = json.loads((tmp_path / "results.json").read_text())["modes"]
+    assert (mode["mode"], mode["status"]) == ("HeadF_Melvin_2p0mps", "ok")
 
 
 def test_forman2015_mode_is_selectable_and_written(app, monkeypatch, tmp_path):
