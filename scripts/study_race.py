@@ -1,18 +1,8 @@
 """Double starts of ``pedsafe study run`` on a new directory: no traceback, no mismatched plan.
 
-Each trial starts two ``pedsafe study run DIR`` processes on the same new DIR. Both import
-pedsafe first and then wait for one common start time, so they race for the creation of the
-study as closely as two processes can. Odd trials give them different seeds (``--seed 3`` and
-``--seed 4``), even trials the same plan. A trial passes when
-
-- neither process prints a traceback and each exits 0 or 2 (2 with a named message: "being run by
-  another process", or the plan field that differs from the study the other one created);
-- ``study.json`` names the seed whose Latin hypercube is stored in the ledger (the designs are
-  recomputed from the stored plan and compared bit for bit), and each process that ran added its runs;
-- a process that exited 0 asked for the plan that ``study.json`` holds.
-
-The trials and their checks are :mod:`pedsafe.cli.race`; this script runs them and prints the
-report.
+Runs ``--trials`` double starts (:func:`pedsafe.cli.race.trial`: two processes racing to create
+the same new study, with the same or different seeds; its docstring lists what a trial checks)
+and prints the counts (:func:`pedsafe.cli.race.summary`).
 
 Usage::
 

@@ -3,17 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import typer
 from typer.testing import CliRunner
 
-import pedsafe
 from pedsafe.cli import validate as validate_cli
 from pedsafe.validation import report as report_mod
 from pedsafe.validation.modes import ModeSpec
@@ -120,13 +115,10 @@ def test_wholebody_section_with_a_short_run(monkeypatch, tmp_path):
     assert "ligament `knee_valgus_right` at" in text
 
 
-def test_script_regenerates_a_report(tmp_path):
+def test_script_regenerates_a_report(run_script, tmp_path):
     # the script as a program (no patched modes): one quick real mode, no whole-body run
-    script = Path(__file__).resolve().parents[2] / "scripts" / "validation_report.py"
-    src = str(Path(pedsafe.__file__).resolve().parents[1])
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH")) if p)}
-    done = subprocess.run([sys.executable, str(script), "--out", str(tmp_path), "--modes", "HeadF_Melvin_2p0mps",
-                           "--skip-wholebody"], capture_output=True, text=True, env=env, timeout=600)
+    done = run_script("scripts/validation_report.py", "--out", tmp_path, "--modes", "HeadF_Melvin_2p0mps",
+                      "--skip-wholebody", timeout=600)
     assert done.returncode == 0, done.stderr
     text = (tmp_path / "report.md").read_text()
     assert f"python scripts/validation_report.py --out {tmp_path} --modes HeadF_Melvin_2p0mps --skip-wholebody" in text

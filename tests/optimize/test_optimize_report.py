@@ -7,33 +7,19 @@ problem, 0.05 s end time) is marked slow. The warm starts themselves are tested 
 """
 
 import json
-import os
 import re
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-import pedsafe
 from pedsafe.optimize import DesignProblem
 from pedsafe.optimize.warmstart import start_point
 
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "optimize_report.py"
+SCRIPT = "scripts/optimize_report.py"
 #: The script's defaults of the full run (its DEFAULT_DOE, DEFAULT_BUDGET), which the page states.
 DEFAULT_DOE, DEFAULT_BUDGET = 100, 160
 
-
-def _run(*args) -> subprocess.CompletedProcess:
-    """The script in a fresh interpreter importing this pedsafe; fails on a traceback."""
-    src = str(Path(pedsafe.__file__).resolve().parents[1])
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH")) if p)}
-    done = subprocess.run([sys.executable, str(SCRIPT), *map(str, args)], capture_output=True, text=True, env=env,
-                          timeout=900)
-    assert "Traceback" not in done.stderr, done.stderr
-    return done
 
 
 def _args(tmp, *extra):
@@ -43,9 +29,9 @@ def _args(tmp, *extra):
 
 
 @pytest.fixture(scope="module")
-def synthetic_run(tmp_path_factory):
+def synthetic_run(run_script, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("optrep")
-    assert _run(*_args(tmp, "--simulator", "synthetic")).returncode == 0
+    assert run_script(SCRIPT, *_args(tmp, "--simulator", "synthetic")).returncode == 0
     return tmp
 
 
@@ -96,9 +82,9 @@ def test_the_stored_plans_start_from_the_doe(synthetic_run):
     assert len(plan["algorithm"]["initial"]) == 4
 
 
-def test_rerun_resumes_from_the_ledgers(synthetic_run):
+def test_rerun_resumes_from_the_ledgers(run_script, synthetic_run):
     before = {n: pd.read_csv(synthetic_run / "work" / n / "evaluations.csv") for n in ("combined", "pareto")}
-    assert _run(*_args(synthetic_run, "--simulator", "synthetic")).returncode == 0
+    assert run_script(SCRIPT, *_args(synthetic_run, "--simulator", "synthetic")).returncode == 0
     timings = json.loads((synthetic_run / "work" / "timings.json").read_text())
     assert [e["new_runs"] for e in timings["doe"]] == [8, 0]
     for n in ("fatality", "disability", "combined", "pareto"):
@@ -109,16 +95,16 @@ def test_rerun_resumes_from_the_ledgers(synthetic_run):
 
 @pytest.mark.parametrize(("args", "field"), [(("--doe", "0"), "--doe"), (("--end-time", "25=0.2"), "--end-time"),
                                              (("--budget", "0"), "--budget")])
-def test_bad_options_are_named(tmp_path, args, field):
-    done = _run(*_args(tmp_path, *args))
+def test_bad_options_are_named(run_script, tmp_path, args, field):
+    done = run_script(SCRIPT, *_args(tmp_path, *args))
     assert done.returncode == 2
     assert done.stderr.startswith(f"optimize_report: error: {field}: got ")
     assert not (tmp_path / "work").exists()  # refused before anything is written
 
 
 @pytest.mark.slow
-def test_real_mujoco_problem_on_a_tiny_budget(tmp_path):
-    assert _run(*_args(tmp_path, "--end-time", "25=0.05,40=0.05", "--workers", "2")).returncode == 0
+def test_real_mujoco_problem_on_a_tiny_budget(run_script, tmp_path):
+    assert run_script(SCRIPT, *_args(tmp_path, "--end-time", "25=0.05,40=0.05", "--workers", "2")).returncode == 0
     page = (tmp_path / "optimization.md").read_text()
     assert "TEST DOUBLE" not in page and "`pedsafe.impact.simulate_run`" in page
     assert len(re.findall(r"^- \w+ run: \w+_optimal (beats|does not beat)", page, flags=re.M)) == 6

@@ -6,37 +6,23 @@ closed-form models in ``test_blockwise.py``.
 """
 
 import json
-import os
 import re
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-import pedsafe
 from pedsafe.sensitivity import MIN_CV_R2
 from pedsafe.sensitivity.blockwise import OUTPUTS, direct_sample
 from pedsafe.study import open_study
 
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "sensitivity_report.py"
+SCRIPT = "scripts/sensitivity_report.py"
 D = 21
 N_TINY = 4
 DOE_TINY = 16
 #: The script's defaults of the full run (its DEFAULT_N, DEFAULT_DOE), which the page states.
 DEFAULT_N, DEFAULT_DOE = 16, 250
 
-
-def _run(*args) -> subprocess.CompletedProcess:
-    """The script in a fresh interpreter importing this pedsafe; fails on a traceback."""
-    src = str(Path(pedsafe.__file__).resolve().parents[1])
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH")) if p)}
-    done = subprocess.run([sys.executable, str(SCRIPT), *map(str, args)], capture_output=True, text=True, env=env,
-                          timeout=900)
-    assert "Traceback" not in done.stderr, done.stderr
-    return done
 
 
 def _args(tmp, *extra):
@@ -46,9 +32,9 @@ def _args(tmp, *extra):
 
 
 @pytest.fixture(scope="module")
-def synthetic_run(tmp_path_factory):
+def synthetic_run(run_script, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("sensrep")
-    assert _run(*_args(tmp, "--simulator", "synthetic")).returncode == 0
+    assert run_script(SCRIPT, *_args(tmp, "--simulator", "synthetic")).returncode == 0
     return tmp
 
 
@@ -105,16 +91,16 @@ def test_page_tables_are_the_computed_numbers(synthetic_run):
     assert row[7] == f"{g['regression_slope_std']:.3f}"
 
 
-def test_interrupted_run_resumes_to_the_same_result(synthetic_run, tmp_path):
+def test_interrupted_run_resumes_to_the_same_result(run_script, synthetic_run, tmp_path):
     args = _args(tmp_path, "--simulator", "synthetic")
-    assert _run(*args, "--max-runs", "50").returncode == 0
+    assert run_script(SCRIPT, *args, "--max-runs", "50").returncode == 0
     assert not (tmp_path / "sensitivity.md").exists()  # partial: no page
     assert open_study(tmp_path / "work" / "direct_25kph").counts()["done"] == 50
     assert not (tmp_path / "work" / "direct_40kph" / "study.json").exists() or \
         open_study(tmp_path / "work" / "direct_40kph").counts()["done"] == 0
-    assert _run(*args, "--max-runs", "100").returncode == 0  # 25 km/h finished, 40 km/h part-way
+    assert run_script(SCRIPT, *args, "--max-runs", "100").returncode == 0  # 25 km/h finished, 40 km/h part-way
     assert not (tmp_path / "sensitivity.md").exists()
-    assert _run(*args).returncode == 0
+    assert run_script(SCRIPT, *args).returncode == 0
     timings = json.loads((tmp_path / "work" / "timings.json").read_text())
     rows = N_TINY * (D + 2)
     assert [e["new_runs"] for e in timings["direct_25kph"]] == [50, rows - 50, 0]
@@ -122,14 +108,14 @@ def test_interrupted_run_resumes_to_the_same_result(synthetic_run, tmp_path):
     assert sum(e["new_runs"] for e in timings["doe"]) == 2 * DOE_TINY
     for name in ("direct_indices.csv", "direct_outputs.csv", "surrogate_cv.csv", "comparison.csv"):
         pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "work" / name), pd.read_csv(synthetic_run / "work" / name))
-    assert _run(*args).returncode == 0  # complete: nothing new
+    assert run_script(SCRIPT, *args).returncode == 0  # complete: nothing new
     timings = json.loads((tmp_path / "work" / "timings.json").read_text())
     assert timings["direct_40kph"][-1]["new_runs"] == 0 and timings["doe"][-1]["new_runs"] == 0
 
 
-def test_an_existing_doe_study_is_used_as_is(synthetic_run, tmp_path):
+def test_an_existing_doe_study_is_used_as_is(run_script, synthetic_run, tmp_path):
     doe = synthetic_run / "work" / "doe"
-    assert _run(*_args(tmp_path, "--simulator", "synthetic"), "--doe-study", doe).returncode == 0
+    assert run_script(SCRIPT, *_args(tmp_path, "--simulator", "synthetic"), "--doe-study", doe).returncode == 0
     assert not (tmp_path / "work" / "doe").exists()
     page = (tmp_path / "sensitivity.md").read_text()
     assert f"| DOE (#5) from `{doe}` | {DOE_TINY} designs (not run here) | 0 | 0 s |" in page
@@ -144,19 +130,19 @@ def test_an_existing_doe_study_is_used_as_is(synthetic_run, tmp_path):
     (("--end-time", "25=0.2"), "--end-time"), (("--resamples", "5"), "--resamples"),
     (("--max-runs", "-1"), "--max-runs"), (("--doe-study", "/nonexistent/study"), "--doe-study"),
 ])
-def test_bad_options_are_named(tmp_path, args, field):
-    done = _run(*_args(tmp_path, *args))
+def test_bad_options_are_named(run_script, tmp_path, args, field):
+    done = run_script(SCRIPT, *_args(tmp_path, *args))
     assert done.returncode == 2
     assert done.stderr.startswith(f"sensitivity_report: error: {field}: got ")
     assert not (tmp_path / "work").exists()  # refused before anything is written
 
 
 @pytest.mark.slow
-def test_real_mujoco_run_on_a_tiny_sample(tmp_path):
+def test_real_mujoco_run_on_a_tiny_sample(run_script, tmp_path):
     args = ["--n", "2", "--doe", "10", "--samples", "2000", "--resamples", "10", "--surrogate-n", "64",
             "--workers", "2", "--end-time", "25=0.05,40=0.05", "--work", str(tmp_path / "work"),
             "--page", str(tmp_path / "sensitivity.md"), "--figures", str(tmp_path / "figures")]
-    assert _run(*args).returncode == 0
+    assert run_script(SCRIPT, *args).returncode == 0
     page = (tmp_path / "sensitivity.md").read_text()
     assert "TEST DOUBLE" not in page and "MuJoCo (`pedsafe.impact.simulate_run`)" in page
     assert open_study(tmp_path / "work" / "direct_40kph").config.simulator == "mujoco"

@@ -3,31 +3,23 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-import pedsafe
 from pedsafe.assessment import assess
 from pedsafe.impact import Scenario, simulate
 from pedsafe.validation.robustness import HIC15_RATIO_MAX, checks
 from pedsafe.vehicle import baseline
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "robustness.py"
-
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
+def quick(run_script, tmp_path_factory):
     d = tmp_path_factory.mktemp("robust")
-    src = str(Path(pedsafe.__file__).resolve().parents[1])
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH")) if p)}
     # the same interpreter as the "other MuJoCo": the comparison must then be exact
-    done = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--python", sys.executable, "--out", str(d / "r.md"),
-                           "--json", str(d / "r.json")], capture_output=True, text=True, env=env, timeout=900)
+    done = run_script("benchmarks/robustness.py", "--quick", "--python", sys.executable, "--out", d / "r.md",
+                      "--json", d / "r.json")
     assert done.returncode == 0, done.stderr
     return json.loads((d / "r.json").read_text()), (d / "r.md").read_text()
 

@@ -1,7 +1,7 @@
 """Warm starts from a DOE study: CMA-ES at its best design, NSGA-II from its best fronts.
 
 ``scripts/optimize_report.py`` starts each optimisation of ``docs/validation/optimization.md``
-where the DOE of issue #5 left off: :func:`start_point` gives :class:`~pedsafe.optimize.Algorithm`
+where the DOE study left off: :func:`start_point` gives :class:`~pedsafe.optimize.Algorithm`
 its ``x0`` (the study's best design of the objective), :func:`start_population` its ``initial``
 population (the study's designs first in non-dominated order of LYLF and LYLD). Both read the
 study's own scoring (:func:`pedsafe.optimize.run.doe_candidates`: designs ok at every speed of

@@ -48,7 +48,7 @@ __all__ = [
 METRIC_SPEED_KPH = 40.0
 #: The three losses of seed §9.1.
 LOSSES = ("LYLC", "LYLF", "LYLD")
-#: The key metrics of issue #7 (HIC, UBrIC, femur / tibia moments, knee angle; moments as the
+#: The key metrics of the global sensitivity analysis (HIC, UBrIC, femur / tibia moments, knee angle; moments as the
 #: maximum over positions and sides).
 KEY_METRICS = ("HIC15", "UBrIC_CSDM", "femur_moment_max", "tibia_moment_max", "knee_bending_angle")
 #: The outputs analysed: exposure-weighted losses, then LYLC and the key metrics at 40 km/h.

@@ -8,7 +8,7 @@ The second and third parts of ``docs/validation/sensitivity.md``
   that output is finite; :func:`external_check` scores it on designs it never saw (the direct
   Saltelli rows); :func:`surrogate_indices` computes Sobol' indices on the surfaces that pass
   :data:`pedsafe.sensitivity.MIN_CV_R2` and lists the refused ones.
-- :func:`regressions` fits the stepwise regression of issue #5 (MATLAB ``stepwiselm`` defaults)
+- :func:`regressions` fits the study's stepwise regression (MATLAB ``stepwiselm`` defaults)
   per output; :func:`standardised_slopes` reads its slope at the centre of the box;
   :func:`comparisons` sets Sobol' indices beside it (:func:`pedsafe.sensitivity.compare_with_regression`
   plus the slope) and :func:`agreement` summarises one comparison (:class:`Agreement`).
@@ -150,7 +150,7 @@ class Regression(NamedTuple):
 
 
 def regressions(u: pd.DataFrame, y: pd.DataFrame) -> dict[str, Regression]:
-    """Stepwise regression of issue #5 of each output on the DOE (MATLAB ``stepwiselm`` defaults).
+    """The study's stepwise regression of each output on the DOE (MATLAB ``stepwiselm`` defaults).
 
     Parameters
     ----------

@@ -52,7 +52,7 @@ __all__ = [
 SPEEDS_KPH = (40.0, 25.0)
 
 #: Mean PMHS head impact time at 40 km/h, s: the UVAPED model's 151.6 ms minus its 13.6 ms lag
-#: behind the three UVA PMHS (seed §7.4; research/public-data.md §4).
+#: behind the three UVA PMHS (seed §7.4; docs/research/public-data.md §4).
 PMHS_HEAD_IMPACT_TIME_S = 0.1380
 #: Tolerance on the 40 km/h head impact time, s: the UVAPED model's own lag behind the PMHS mean
 #: (13.6 ms, seed §7.4), which the seed accepted for a validated model. Labelled pedsafe choice.
@@ -63,11 +63,11 @@ SEED_END_TIME_25_S = 0.250
 #: Adult headform test zone, wrap-around distance, m: WAD 1700 to WAD 2100 (UN GTR No. 9,
 #: ECE/TRANS/180/Add.9, headform test areas; the same adult zone in Euro NCAP's pedestrian
 #: protocol up to 2022). A regulatory zone chosen for where adult heads strike a sedan, not a
-#: measured corridor; the GTR text was not re-read for this report (public-data.md §6 found no
+#: measured corridor; the GTR text was not re-read for this report (docs/research/public-data.md §6 found no
 #: WAD table). Used at both speeds.
 ADULT_WAD_RANGE_M = (1.70, 2.10)
 #: Headform impact speeds that regulations use to represent a 40 km/h collision, km/h: 35 (UN GTR
-#: No. 9) and 40 (Euro NCAP). No public head-impact-speed corridor was found (public-data.md §6).
+#: No. 9) and 40 (Euro NCAP). No public head-impact-speed corridor was found (docs/research/public-data.md §6).
 REGULATORY_HEADFORM_SPEEDS_KPH = (35.0, 40.0)
 #: Widening of that band, fraction: 20 %, about the MADYMO pedestrian model's mean absolute error
 #: in head impact speed (1.8 m/s at ~11 m/s, Elliott et al. 2012, cited in seed ch. 1).

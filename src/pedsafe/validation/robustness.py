@@ -56,16 +56,16 @@ __all__ = [
 
 #: The impact speeds of the full set of cases, km/h (the DOE's two speeds, seed §9.2).
 SPEEDS_KPH = (25.0, 40.0)
-#: Speed offsets of the ``speed`` set, m/s (issue 15: +-0.2 m/s, 5 values).
+#: Speed offsets of the ``speed`` set, m/s (the robustness requirement: +-0.2 m/s, 5 values).
 SPEED_OFFSETS_MPS = (-0.2, -0.1, 0.0, 0.1, 0.2)
-#: Lateral offsets of the ``lateral`` set, m (issue 15: +-10 mm).
+#: Lateral offsets of the ``lateral`` set, m (the robustness requirement: +-10 mm).
 LATERAL_OFFSETS_M = (-0.010, 0.0, 0.010)
 #: Time steps of the ``time step`` set, s (the default and the finer step of
 #: docs/impact_timestep.md).
 TIME_STEPS_S = (1e-4, 5e-5)
 #: km/h per m/s (exact: 3600 s / 1000 m).
 _KPH_PER_MPS = 3.6
-#: Acceptance of issue 15: max/min over the speed set, and relative difference between MuJoCo
+#: Acceptance of the robustness requirement: max/min over the speed set, and relative difference between MuJoCo
 #: versions.
 HIC15_RATIO_MAX, LYLC_RATIO_MAX = 1.3, 1.05
 HIC15_VERSION_TOL, LYLC_VERSION_TOL = 0.10, 0.02
