@@ -4,9 +4,7 @@ families) beside the real reconstruction and whole-body rows."""
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -119,14 +117,15 @@ def test_wholebody_section_with_a_short_run(tmp_path):
     assert "ligament `knee_valgus_right` at" in text
 
 
-def test_script_regenerates_a_report(monkeypatch, tmp_path):
-    monkeypatch.setattr(report_mod, "MODES", FAKE[:1])
-    path = Path(__file__).resolve().parents[2] / "scripts" / "validation_report.py"
-    spec = importlib.util.spec_from_file_location("validation_report_script", path)
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    assert script.main(["--out", str(tmp_path), "--skip-wholebody"]) == 0
-    assert "python scripts/validation_report.py --out" in (tmp_path / "report.md").read_text()
+def test_script_regenerates_a_report(run_script, tmp_path):
+    # the script as a program (no patched modes): one quick real mode, no whole-body run
+    done = run_script("scripts/validation_report.py", "--out", tmp_path, "--modes", "HeadF_Melvin_2p0mps",
+                      "--skip-wholebody", timeout=600)
+    assert done.returncode == 0, done.stderr
+    text = (tmp_path / "report.md").read_text()
+    assert f"python scripts/validation_report.py --out {tmp_path} --modes HeadF_Melvin_2p0mps --skip-wholebody" in text
+    (mode,) = json.loads((tmp_path / "results.json").read_text())["modes"]
+    assert (mode["mode"], mode["status"]) == ("HeadF_Melvin_2p0mps", "ok")
 
 
 def test_forman2015_mode_is_selectable_and_written(app, monkeypatch, tmp_path):
