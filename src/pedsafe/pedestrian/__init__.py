@@ -2,7 +2,8 @@
 
 Public API: :func:`build`, :class:`PedestrianModel`, :class:`ContactGeom`,
 :class:`SensorSpec`, :class:`Anthropometry` with presets :data:`FIFTY_MALE`,
-:data:`FIFTH_FEMALE`, :data:`NINETY_FIFTH_MALE`, :class:`Stance` and :data:`DEFAULT_STANCE`.
+:data:`FIFTH_FEMALE`, :data:`NINETY_FIFTH_MALE`, :class:`Stance` and :data:`DEFAULT_STANCE`,
+:class:`PedestrianGeometry` and :func:`load_geometry` (the body geometry table).
 Derivation of every parameter: ``src/pedsafe/pedestrian/README.md``.
 """
 
@@ -13,20 +14,13 @@ from .anthropometry import (
     PRESETS,
     Anthropometry,
 )
+from .geometry import PedestrianGeometry, load_geometry
 from .model import CONTACT_REGIONS, ContactGeom, PedestrianModel, SensorSpec, build
 from .stance import DEFAULT_STANCE, Stance
 
 __all__ = [
-    "Anthropometry",
-    "FIFTY_MALE",
-    "FIFTH_FEMALE",
-    "NINETY_FIFTH_MALE",
-    "PRESETS",
-    "Stance",
-    "DEFAULT_STANCE",
-    "build",
-    "PedestrianModel",
-    "ContactGeom",
-    "SensorSpec",
-    "CONTACT_REGIONS",
+    "Anthropometry", "FIFTY_MALE", "FIFTH_FEMALE", "NINETY_FIFTH_MALE", "PRESETS",
+    "Stance", "DEFAULT_STANCE",
+    "build", "PedestrianModel", "ContactGeom", "SensorSpec", "CONTACT_REGIONS",
+    "PedestrianGeometry", "load_geometry",
 ]

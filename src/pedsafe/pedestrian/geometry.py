@@ -43,10 +43,14 @@ _BOUNDS = {
 }
 
 
-def _p(unit: str, hi: float | None = None):
-    """A geometry field of ``unit``; ``hi`` overrides the unit's upper bound."""
-    lo, top = _BOUNDS[unit]
-    return field(metadata={"unit": unit, "bounds": (lo, top if hi is None else hi)})
+# upper bounds other than their unit's (a stature fraction above 0.5; coefficients above 1)
+_UPPER = {"shoulder_height": 1.0, "foot_friction": math.inf, "limit_dampratio": math.inf,
+          "solimp_power": math.inf}
+
+
+def _p(unit: str):
+    """A geometry field of ``unit`` (bounds of the unit unless in ``_UPPER``)."""
+    return field(metadata={"unit": unit})
 
 
 @dataclass(frozen=True)
@@ -68,13 +72,13 @@ class PedestrianGeometry:
     Units: ``H`` fraction of stature; ``L_head``, ``L_mt``, ``L_ut``, ``L_foot``, ``L_bone``
     fractions of the head, mid-trunk, upper-trunk, foot or long-bone length; ``1``
     dimensionless; otherwise SI (``deg`` for the neck-shaft angle). The meaning and source of
-    every attribute is its row in ``pedsafe/data/pedestrian_geometry.csv``; ``rows`` holds the
-    rows as read. Build one with :func:`load_geometry`.
+    every attribute is its row in ``pedsafe/data/pedestrian_geometry.csv`` (in the table's order:
+    proportions and placements, masses, failure loads, contact and solver constants); ``rows``
+    holds the rows as read. Build one with :func:`load_geometry`.
     """
 
-    # proportions (fractions of stature) and placements
     ankle_height: float = _p("H")
-    shoulder_height: float = _p("H", 1.0)
+    shoulder_height: float = _p("H")
     shoulder_breadth: float = _p("H")
     hip_breadth: float = _p("H")
     foot_breadth: float = _p("H")
@@ -138,7 +142,6 @@ class PedestrianGeometry:
     bone_cut_mid: float = _p("L_bone")
     bone_cut_distal: float = _p("L_bone")
     condyle_cut: float = _p("L_bone")
-    # masses
     neck_mass_fraction: float = _p("1")
     mass_reference: float = _p("kg")
     clavicle_mass_ref: float = _p("kg")
@@ -151,23 +154,21 @@ class PedestrianGeometry:
     thigh_fixed_mass: float = _p("kg")
     shank_wobbling_mass: float = _p("kg")
     shank_fixed_mass: float = _p("kg")
-    # failure loads
     knee_ligament_failure_moment: float = _p("N m")
     knee_shear_failure_displacement: float = _p("m")
     femur_fracture_moment: float = _p("N m")
     tibia_fracture_moment: float = _p("N m")
-    # contact and solver constants
     shoulder_armature: float = _p("kg m^2")
-    foot_friction: float = _p("1", math.inf)
+    foot_friction: float = _p("1")
     friction_torsional: float = _p("m")
     friction_rolling: float = _p("m")
     limit_timeconst: float = _p("s")
-    limit_dampratio: float = _p("1", math.inf)
+    limit_dampratio: float = _p("1")
     limit_dmin: float = _p("1")
     limit_dmax: float = _p("1")
     limit_width: float = _p("m")
     solimp_midpoint: float = _p("1")
-    solimp_power: float = _p("1", math.inf)
+    solimp_power: float = _p("1")
     leg_flesh_thickness: float = _p("m")
     leg_contact_timeconst: float = _p("s")
     leg_contact_dmin: float = _p("1")
@@ -273,7 +274,8 @@ def _row(where: str, line: int, r: dict) -> GeometryRow:
         value = float(r.get("value") or "")
     except ValueError:
         raise InputError(f"{at} column 'value'", r.get("value"), "a number") from None
-    lo, hi = meta["bounds"]
+    lo, hi = _BOUNDS[meta["unit"]]
+    hi = _UPPER.get(name, hi)
     if not (math.isfinite(value) and lo < value <= hi):
         raise InputError(f"{at} column 'value'", value, f"a finite number in ({lo}, {hi}]")
     status = (r.get("status") or "").strip()

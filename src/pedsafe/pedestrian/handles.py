@@ -27,17 +27,9 @@ CONTACT_REGIONS = ("head", "face", "pelvis", "abdomen_t12", "abdomen_l2", "")
 
 @dataclass(frozen=True)
 class ContactGeom:
-    """A geom that may touch the vehicle (contract of issue #4).
-
-    Attributes
-    ----------
-    name, body : str
-        MuJoCo geom and body names.
-    shape : str
-        ``"sphere"``, ``"capsule"`` or ``"ellipsoid"``.
-    region : str
-        Contact-force channel it feeds (one of :data:`CONTACT_REGIONS`; ``""`` = none).
-    """
+    """A geom that may touch the vehicle: its MuJoCo geom ``name`` and ``body`` name, its
+    ``shape`` (``"sphere"``, ``"capsule"`` or ``"ellipsoid"``) and the contact-force channel
+    ``region`` it feeds (one of :data:`CONTACT_REGIONS`; ``""`` = none)."""
 
     name: str
     body: str
@@ -47,22 +39,10 @@ class ContactGeom:
 
 @dataclass(frozen=True)
 class SensorSpec:
-    """One MuJoCo sensor and the channels it produces.
-
-    Attributes
-    ----------
-    name : str
-        MuJoCo sensor name.
-    kind : str
-        MuJoCo sensor type word (force, torque, framelinacc, frameangvel, framelinvel,
-        framepos, jointpos).
-    channels : tuple of str
-        Channel per component (``""`` = component not a channel).
-    sign : float
-        Factor from the MuJoCo value to the J211 channel.
-    note : str
-        Convention / transform note.
-    """
+    """One MuJoCo sensor and the channels it produces: the sensor ``name``, its MuJoCo type
+    word ``kind`` (force, torque, accelerometer, gyro, framelinvel, framepos, jointpos), the
+    channel per component ``channels`` (``""`` = that component is not a channel), the
+    ``sign`` from the MuJoCo value to the J211 channel and a convention / transform ``note``."""
 
     name: str
     kind: str
@@ -91,7 +71,7 @@ class PedestrianModel:
         Geoms meant to touch the ground (the foot boxes; contype = conaffinity = 1).
     sensors : tuple of SensorSpec
     sensor_channels : Mapping[str, tuple of str]
-        Sensor name -> channel per component (contract of issue #4).
+        Sensor name -> channel per component (the impact stage's channel contract).
     distance_channels : Mapping[str, tuple of str]
         Breadth/depth channel -> the two ``framepos`` sensors whose distance it is.
     trajectory_sensors : Mapping[str, str]

@@ -126,6 +126,39 @@ class LimbPlanner(Planner):
             self.joint(name, f"{name}_{ax_name}", c, axis, kind="slide", k=0.0,
                        damping=share * c.damping, poly=(share * poly.k_literature, 0.0))
 
+    def bone(self, names, pieces, parent, pos0, quat0, length, limb, contact):
+        """Plan a long bone as a chain of rigid pieces (femur, tibia); returns their names.
+
+        ``pieces`` from :func:`split_segment` of the bone's segment, ``length`` [m] its length;
+        the first piece sits at ``pos0`` turned by ``quat0`` in ``parent``, each next one at the
+        previous piece's end. Each piece has a capsule of the ``limb``'s radii (tapered linearly
+        along the bone) with the leg-to-leg contact settings ``contact``.
+        """
+        rr = [r * self.H for r in self.g.radii(limb)]
+        out, prev_start = [], 0.0
+        for i, (name, p) in enumerate(zip(names, pieces, strict=True)):
+            if i == 0:
+                pos, quat = pos0, quat0
+            else:
+                pos, quat = (0, 0, -(p.start - prev_start) * length), (1, 0, 0, 0)
+            self.body(name, parent, pos, p.mass_kg, (0, 0, -(p.com_frac - p.start) * length),
+                      p.inertia, quat=quat)
+            ra = rr[0] + (rr[1] - rr[0]) * p.start
+            self.geom(name, f"{name}_geom", "capsule", (ra,),
+                      fromto=(0, 0, 0, 0, 0, -(p.end - p.start) * length), region="", **contact)
+            out.append(name)
+            parent, prev_start = name, p.start
+        return out
+
+    def moment_sites(self, bone, bodies, tag):
+        """J211 moment cells of ``bone`` at the tops of ``bodies`` (the pieces after each cut)."""
+        for word, b in zip(BONE_SITES, bodies, strict=True):
+            self.site(b, f"{bone}_{word}{tag}")
+            self.sensor(f"{bone}_moment_{word}{tag}", "torque", f"{bone}_{word}{tag}",
+                        (f"{bone}_moment_{word}{tag}_x", f"{bone}_moment_{word}{tag}_y", ""),
+                        -1.0, f"{bone} {word} cut: moment on the proximal part by the distal "
+                        "part, J211")
+
     def leg(self, side, z_hip):
         H, seg, g = self.H, self.seg, self.g
         sg = 1.0 if side == "left" else -1.0
@@ -138,26 +171,10 @@ class LimbPlanner(Planner):
         # the leg capsules touch only the other leg's (bits 4 / 8), through the flesh
         leg_contact = dict(contype=4 if sg > 0 else 8, conaffinity=8 if sg > 0 else 4,
                            soft=(g.leg_contact_solref, g.leg_contact_solimp))
-        pieces = split_segment(th, list(g.bone_cuts) + [g.condyle_cut])
-        parent, prev_start = "pelvis", 0.0
-        fem = []
-        for i, p in enumerate(pieces):
-            name = f"femur_{i + 1}{tag}" if i < 4 else f"femur_condyle{tag}"
-            if i == 0:
-                pos = (0, sg * g.hip_half_spacing * H, 0)
-                quat = quat_axis((0, -1, 0), hip_a)
-            else:
-                pos = (0, 0, -(p.start - prev_start) * Lt)
-                quat = (1, 0, 0, 0)
-            self.body(name, parent, pos, p.mass_kg, (0, 0, -(p.com_frac - p.start) * Lt),
-                      p.inertia, quat=quat)
-            rr = [r * H for r in g.radii("thigh")]
-            ra = rr[0] + (rr[1] - rr[0]) * p.start
-            self.geom(name, f"{name}_geom", "capsule", (ra,),
-                      fromto=(0, 0, 0, 0, 0, -(p.end - p.start) * Lt), region="",
-                      **leg_contact)
-            fem.append(name)
-            parent, prev_start = name, p.start
+        names = [f"femur_{i + 1}{tag}" for i in range(4)] + [f"femur_condyle{tag}"]
+        fem = self.bone(names, split_segment(th, list(g.bone_cuts) + [g.condyle_cut]), "pelvis",
+                        (0, sg * g.hip_half_spacing * H, 0), quat_axis((0, -1, 0), hip_a), Lt,
+                        "thigh", leg_contact)
         # femoral neck site: z along the neck axis, from the head laterally-down into the femur
         incl = math.pi - g.neck_shaft_angle_rad
         e = np.array([0.0, sg * math.sin(incl), -math.cos(incl)])
@@ -166,37 +183,16 @@ class LimbPlanner(Planner):
                     ("", "", f"femoral_neck_force{tag}"), -1.0,
                     "hip joint force on the femur by the pelvis, site z along the femoral neck "
                     "(125 deg neck-shaft angle) into the femur: tension = -F_z")
-        for i, word in enumerate(BONE_SITES):
-            b = fem[i + 1]
-            self.site(b, f"femur_{word}{tag}")
-            self.sensor(f"femur_moment_{word}{tag}", "torque", f"femur_{word}{tag}",
-                        (f"femur_moment_{word}{tag}_x", f"femur_moment_{word}{tag}_y", ""), -1.0,
-                        f"femur {word} cut: moment on the proximal part by the distal part, J211")
+        self.moment_sites("femur", fem[1:4], tag)
         self.site(fem[4], f"femoral_condyle{tag}")
         self.sensor(f"femoral_condyle_force{tag}", "force", f"femoral_condyle{tag}",
                     ("", "", f"femoral_condyle_force{tag}"), -1.0,
                     "distal femur (condyle cut at 0.9 L): axial force, femur axis, tension +")
         # tibia
-        tp = split_segment(sh, list(g.bone_cuts))
-        tib = []
-        parent = fem[4]
-        for i, p in enumerate(tp):
-            name = f"tibia_{i + 1}{tag}"
-            if i == 0:
-                pos = (0, 0, -(1.0 - g.condyle_cut) * Lt)
-                quat = quat_axis((0, 1, 0), knee_a)
-            else:
-                pos = (0, 0, -(p.start - tp[i - 1].start) * Ls)
-                quat = (1, 0, 0, 0)
-            self.body(name, parent, pos, p.mass_kg, (0, 0, -(p.com_frac - p.start) * Ls),
-                      p.inertia, quat=quat)
-            rr = [r * H for r in g.radii("shank")]
-            ra = rr[0] + (rr[1] - rr[0]) * p.start
-            self.geom(name, f"{name}_geom", "capsule", (ra,),
-                      fromto=(0, 0, 0, 0, 0, -(p.end - p.start) * Ls), region="",
-                      **leg_contact)
-            tib.append(name)
-            parent = name
+        tib = self.bone([f"tibia_{i + 1}{tag}" for i in range(4)],
+                        split_segment(sh, list(g.bone_cuts)), fem[4],
+                        (0, 0, -(1.0 - g.condyle_cut) * Lt), quat_axis((0, 1, 0), knee_a), Ls,
+                        "shank", leg_contact)
         for bones, seg_name, seg_m in ((fem[:4], "thigh", th.mass_kg), (tib, "shank", sh.mass_kg)):
             for b in bones:
                 self.wobble(b, seg_name, self.plan[b]["mass"] / seg_m)
@@ -204,12 +200,7 @@ class LimbPlanner(Planner):
         self.sensor(f"tibial_plateau_force{tag}", "force", f"tibial_plateau{tag}",
                     ("", "", f"tibial_plateau_force{tag}"), -1.0,
                     "knee joint force on the tibia, tibia axis: axial tension +")
-        for i, word in enumerate(BONE_SITES):
-            b = tib[i + 1]
-            self.site(b, f"tibia_{word}{tag}")
-            self.sensor(f"tibia_moment_{word}{tag}", "torque", f"tibia_{word}{tag}",
-                        (f"tibia_moment_{word}{tag}_x", f"tibia_moment_{word}{tag}_y", ""), -1.0,
-                        f"tibia {word} cut: moment on the proximal part by the distal part, J211")
+        self.moment_sites("tibia", tib[1:4], tag)
         # talus (welded) and foot
         m_ft = ft.mass_kg
         m_ta = g.talus_fraction * m_ft

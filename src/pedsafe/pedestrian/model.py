@@ -55,57 +55,34 @@ __all__ = ["ContactGeom", "PedestrianModel", "SensorSpec", "build", "CONTACT_REG
            "FOOT_FRICTION", "joint_spring_actuators", "fracture_pairs", "DEFAULT_STANCE",
            "BONE_SITES", "WOBBLE_SUFFIX"]
 
-# ---- the bundled geometry table's values under their model names -----------------------------
+# ---- values of the bundled geometry table under the names the rest of pedsafe uses ------------
 # Each is a row (or a formula over rows) of pedsafe/data/pedestrian_geometry.csv, whose source
-# and status columns say where the number comes from; fractions of stature unless noted.
+# and status columns say where it comes from. Fractions of stature: the torso offset, the chest
+# depth, the plate half thickness and core clearance, the hip half spacing, the pelvis plates'
+# half breadth and the limb capsule radii.
 _G = load_geometry()
-ANKLE_HEIGHT = _G.ankle_height
-SHOULDER_HEIGHT, SHOULDER_BREADTH = _G.shoulder_height, _G.shoulder_breadth
-HIP_BREADTH, FOOT_BREADTH = _G.hip_breadth, _G.foot_breadth
-HIP_HALF_SPACING, SJC_INSET = _G.hip_half_spacing, _G.sjc_inset
-CHEST_BREADTH, CHEST_DEPTH = _G.chest_breadth, _G.chest_depth
-ABDOMEN_BREADTH, ABDOMEN_DEPTH = _G.abdomen_breadth, _G.abdomen_depth
-PELVIS_DEPTH = _G.pelvis_depth
-PELVIS_CENTRE, PELVIS_HALF_HEIGHT = (_G.pelvis_centre_x, _G.pelvis_centre_z), _G.pelvis_half_height
-HEAD_LENGTH, HEAD_BREADTH, HEAD_HEIGHT = _G.head_length, _G.head_breadth, _G.head_height
-NECK_RADIUS = _G.neck_radius
-#: Capsule radii / stature along the limbs (proximal, distal).
+TORSO_X_OFFSET, CHEST_DEPTH = _G.torso_x_offset, _G.chest_depth
+PLATE_HALF_THICK, CORE_STOP_CLEARANCE = _G.plate_half_thick, _G.core_stop_clearance
+HIP_HALF_SPACING, PELVIS_HALF_BREADTH = _G.hip_half_spacing, _G.pelvis_half_breadth
 RADII = MappingProxyType({k: _G.radii(k) for k in ("thigh", "shank", "upper_arm", "forearm",
                                                    "hand")})
-TORSO_X_OFFSET = _G.torso_x_offset
-#: In head lengths (de Leva VERT-MIDG).
-OC_BELOW_HEAD_COM = _G.oc_below_head_com
-#: Mass fractions: of the head+neck mass (neck), of body mass (clavicle, plates), of the foot
-#: mass (talus), of the thigh and shank masses (wobbling soft tissue).
-NECK_MASS_FRACTION = _G.neck_mass_fraction
-CLAVICLE_MASS_FRACTION = _G.clavicle_mass_fraction
+#: Plate masses / body mass (front and pelvis plates; lateral torso plates); wobbling share of
+#: the thigh and shank masses.
 PLATE_MASS_FRACTION = _G.plate_mass_fraction
 LATERAL_PLATE_MASS_FRACTION = _G.lateral_plate_mass_fraction
-TALUS_FRACTION = _G.talus_fraction
 WOBBLE_FRACTION = MappingProxyType(_G.wobble_fraction)
-PLATE_HALF_THICK = _G.plate_half_thick
-CORE_STOP_CLEARANCE = _G.core_stop_clearance
-PELVIS_HALF_BREADTH = _G.pelvis_half_breadth
-PELVIS_PLATE_HALF_DEPTH = _G.pelvis_plate_half_depth
-#: Femoral neck-shaft angle [rad].
-NECK_SHAFT_ANGLE = _G.neck_shaft_angle_rad
-FOOT_FRICTION = _G.foot_friction
-#: Joint-limit solref (time constant [s], damping ratio) and solimp.
-LIMIT_SOLREF, LIMIT_SOLIMP = _G.limit_solref, _G.limit_solimp
 #: Failure loads: knee varus moment [N m], knee shear displacement [m], long-bone fracture
 #: moments [N m] by bending joint class.
-KNEE_LIGAMENT_FAILURE_MOMENT = _G.knee_ligament_failure_moment
-KNEE_SHEAR_FAILURE_DISPLACEMENT = _G.knee_shear_failure_displacement
+KNEE_LIGAMENT_FAILURE_MOMENT, KNEE_SHEAR_FAILURE_DISPLACEMENT = (
+    _G.knee_ligament_failure_moment, _G.knee_shear_failure_displacement)
 FRACTURE_MOMENT = MappingProxyType(_G.fracture_moment)
-#: Rotor inertia of the three shoulder hinges [kg m^2].
-SHOULDER_ARMATURE = _G.shoulder_armature
-#: Leg-to-leg contact: flesh per leg [m], solref time constant [s], solref and solimp.
-LEG_FLESH_THICKNESS = _G.leg_flesh_thickness
-LEG_CONTACT_TIMECONST = _G.leg_contact_timeconst
+#: Foot-ground friction coefficient; rotor inertia of the shoulder hinges [kg m^2].
+FOOT_FRICTION, SHOULDER_ARMATURE = _G.foot_friction, _G.shoulder_armature
+#: Leg-to-leg contact solref and solimp.
 LEG_CONTACT_SOLREF, LEG_CONTACT_SOLIMP = _G.leg_contact_solref, _G.leg_contact_solimp
-#: Long-bone cuts (fractions of length from the proximal joint) of the three moment sites
-#: (:data:`BONE_SITES`) and of the femoral condyle body.
-BONE_CUTS, CONDYLE_CUT = _G.bone_cuts, _G.condyle_cut
+#: Long-bone cuts (fractions of length from the proximal joint) of the moment sites
+#: :data:`BONE_SITES`.
+BONE_CUTS = _G.bone_cuts
 
 
 class _Builder(TrunkPlanner, LimbPlanner, SpecWriter):

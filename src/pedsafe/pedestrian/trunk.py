@@ -88,28 +88,30 @@ class TrunkPlanner(Planner):
                              ut.com_frac, ut.r_sag, ut.r_trans, ut.r_long, ut.source)
         up, lo = split_segment(ut_scaled, [0.5])  # origin CERV (top)
         hb, hd = g.chest_breadth * H / 2, g.chest_depth * H / 2
-        self.body("lower_thorax", "lumbar", (0, 0, L_mt), lo.mass_kg,
-                  (0, 0, (1 - lo.com_frac) * L_ut), lo.inertia)
-        self.spine_joints("lower_thorax", "thoracolumbar")
-        self.core("lower_thorax", "lower_thorax_geom", hb, hd,
-                  g.lower_thorax_core_half_height * L_ut, g.lower_thorax_core_z * L_ut,
-                  "rib_plate", "rib_plate_lateral")
-        self.plates("lower_thorax", "thorax_middle", g.thorax_middle_plate_z * L_ut, hb, hd,
-                    front=False, region="", cls="rib_plate_lateral")
-        self.plates("lower_thorax", "thorax_lower", g.thorax_lower_plate_z * L_ut, hb, hd,
-                    front=False, region="abdomen_t12", cls="rib_plate_lateral")
-        self.plates("lower_thorax", "thorax", g.sternal_plate_z * L_ut, hb, hd, front=True,
-                    lateral=False, region="")
-        self.body("upper_thorax", "lower_thorax", (0, 0, L_ut / 2), up.mass_kg,
-                  (0, 0, (0.5 - up.com_frac) * L_ut), up.inertia)
-        self.spine_joints("upper_thorax", "thoracic")
-        # no front plate on the upper thorax: its core recedes a-p as the lower one, so the
+        # per thorax body: parent, position, piece, COM height, spine joint prefix, core half
+        # height and centre height, and its plate levels (level, height, front, region); the
+        # upper thorax has no front plate: its core recedes a-p as the lower one, so the
         # anterior chest wall is compliant over the whole sternum (README, plates)
-        self.core("upper_thorax", "upper_thorax_geom", hb, hd,
-                  g.upper_thorax_core_half_height * L_ut, g.upper_thorax_core_z * L_ut,
-                  "rib_plate", "rib_plate_lateral")
-        self.plates("upper_thorax", "thorax_upper", g.thorax_upper_plate_z * L_ut, hb, hd,
-                    front=False, region="", cls="rib_plate_lateral")
+        thorax = (
+            ("lower_thorax", "lumbar", L_mt, lo, 1 - lo.com_frac, "thoracolumbar",
+             g.lower_thorax_core_half_height, g.lower_thorax_core_z,
+             (("thorax_middle", g.thorax_middle_plate_z, False, ""),
+              ("thorax_lower", g.thorax_lower_plate_z, False, "abdomen_t12"),
+              ("thorax", g.sternal_plate_z, True, ""))),
+            ("upper_thorax", "lower_thorax", L_ut / 2, up, 0.5 - up.com_frac, "thoracic",
+             g.upper_thorax_core_half_height, g.upper_thorax_core_z,
+             (("thorax_upper", g.thorax_upper_plate_z, False, ""),)),
+        )
+        for host, parent, z0, piece, com, prefix, core_hh, core_z, levels in thorax:
+            self.body(host, parent, (0, 0, z0), piece.mass_kg, (0, 0, com * L_ut), piece.inertia)
+            self.spine_joints(host, prefix)
+            self.core(host, f"{host}_geom", hb, hd, core_hh * L_ut, core_z * L_ut, "rib_plate",
+                      "rib_plate_lateral")
+            for level, z, front, region in levels:
+                # the sternal plate (front) is of class rib_plate, the lateral ones of
+                # rib_plate_lateral
+                self.plates(host, level, z * L_ut, hb, hd, front=front, region=region,
+                            lateral=not front, cls="rib_plate" if front else "rib_plate_lateral")
         self.site("upper_thorax", "t1", (0, 0, L_ut / 2))
         self.site("lower_thorax", "t8", (0, 0, L_ut / 2))
 
