@@ -18,7 +18,7 @@ from .joints import GRAVITY, joint_classes
 from .segments import segment_table
 from .stance import Stance
 
-__all__ = ["Planner", "quat_axis", "quat_z_to", "J211_QUAT"]
+__all__ = ["Planner", "quat_axis", "quat_z_to", "ellipsoid_inertia", "J211_QUAT"]
 
 #: Sensor-site quaternion: the SAE J211/1 site frame is the body frame turned 180 deg about x.
 J211_QUAT = (0.0, 1.0, 0.0, 0.0)
@@ -40,6 +40,11 @@ def quat_z_to(e):
     if s < 1e-12:
         return np.array([1.0, 0, 0, 0]) if e[2] > 0 else np.array([0.0, 1, 0, 0])
     return quat_axis(ax, math.atan2(s, float(z @ e)))
+
+
+def ellipsoid_inertia(m, r):
+    """Principal inertia [kg m^2] of a solid ellipsoid of mass ``m`` [kg], semi-axes ``r`` [m]."""
+    return m * np.array([r[1]**2 + r[2]**2, r[0]**2 + r[2]**2, r[0]**2 + r[1]**2]) / 5
 
 
 class Planner:

@@ -2,8 +2,8 @@
 
 Default (labelled; the seed says only "a stance following the experiments conducted at UVA
 (Forman et al. 2015)", §9.2): mid-gait stance with the struck-side leg posterior, arms hanging
-with the elbows slightly flexed, trunk upright, struck on the LEFT (the binding contract of
-issue #4). The rear hip angle is solved so that both feet stand flat on the ground; ankle angles
+with the elbows slightly flexed, trunk upright, struck on the LEFT (the impact stage's
+contract). The rear hip angle is solved so that both feet stand flat on the ground; ankle angles
 follow from foot-flat.
 """
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from .planner import Planner
+from .planner import Planner, ellipsoid_inertia
 from .segments import split_segment
 
 __all__ = ["TrunkPlanner"]
@@ -182,7 +182,7 @@ class TrunkPlanner(Planner):
         spine-to-plate distance (:meth:`plates`). The core's anterior surface lies
         ``core_stop_clearance H`` behind the front plate's inner face on its stop, its lateral
         surfaces as far behind the lateral plates' inner faces on theirs; its posterior surface
-        stays where it was (``x_t - (half_depth - 2 t)``). ``lat_cls`` is the lateral plates'
+        is at ``x_t - (half_depth - 2 t)``. ``lat_cls`` is the lateral plates'
         class (default ``cls``). Mass and inertia are not touched (set explicitly on the body).
         Lengths in m.
         """
@@ -225,8 +225,7 @@ class TrunkPlanner(Planner):
                 y = sgn * (half_breadth - t)
                 r = (self.g.lateral_plate_half_depth * H, t, self.g.lateral_plate_half_height * H)
                 self.body(name, host, (xt, y, z), m, (0, 0, 0),
-                          m * np.array([r[1]**2 + r[2]**2, r[0]**2 + r[2]**2,
-                                        r[0]**2 + r[1]**2]) / 5)
+                          ellipsoid_inertia(m, r))
                 lo = c.range[0] * (half_breadth - t)
                 self.joint(name, f"{level}_plate_{side}_slide", c, (0, sgn, 0), kind="slide",
                            k=k, rng=(lo, c.range[1]), damping=damp, poly=poly)
@@ -253,8 +252,7 @@ class TrunkPlanner(Planner):
             name = f"{level}_plate_front"
             r = (t, self.g.front_plate_half_breadth * H, self.g.lateral_plate_half_height * H)
             self.body(name, host, (xt + half_depth - t, 0, z), m, (0, 0, 0),
-                      m * np.array([r[1]**2 + r[2]**2, r[0]**2 + r[2]**2,
-                                    r[0]**2 + r[1]**2]) / 5)
+                      ellipsoid_inertia(m, r))
             lo = c.range[0] * (xt + half_depth - t)
             self.joint(name, f"{level}_plate_front_slide", c, (1, 0, 0), kind="slide", k=k,
                        rng=(lo, c.range[1]), damping=damp, poly=poly)
@@ -294,7 +292,7 @@ class TrunkPlanner(Planner):
                   (self.g.pelvis_depth * H / 2, ry, self.g.pelvis_half_height * H), pos=(x0, 0, z0),
                   region="pelvis")
         r = (self.g.pelvis_plate_half_depth * H, t, self.g.pelvis_half_height * H)
-        inertia = m * np.array([r[1]**2 + r[2]**2, r[0]**2 + r[2]**2, r[0]**2 + r[1]**2]) / 5
+        inertia = ellipsoid_inertia(m, r)
         for side, sgn in (("left", 1.0), ("right", -1.0)):
             name = f"pelvis_plate_{side}"
             self.body(name, "pelvis", (x0, sgn * y_c, z0), m, (0, 0, 0), inertia)
