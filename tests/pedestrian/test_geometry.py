@@ -147,6 +147,14 @@ def test_missing_duplicate_rows_and_a_wrong_header_are_refused(tmp_path):
         load_geometry(tmp_path / "absent.csv")
 
 
+def test_a_geometry_made_in_code_is_checked_too():
+    assert dataclasses.replace(G, foot_friction=1.2).foot_friction == 1.2
+    with pytest.raises(InputError, match=r"geometry.chest_depth: got -0.1"):
+        dataclasses.replace(G, chest_depth=-0.1)
+    with pytest.raises(InputError, match="geometry.neck_shaft_angle"):
+        dataclasses.replace(G, neck_shaft_angle=math.radians(125.0))
+
+
 def test_proportions_that_leave_no_core_are_refused_at_build(tmp_path):
     thick = load_geometry(_edited(tmp_path, "plate_half_thick", value="0.05"))
     with pytest.raises(InputError, match="core"):

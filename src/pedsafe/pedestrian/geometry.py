@@ -48,6 +48,11 @@ _UPPER = {"shoulder_height": 1.0, "foot_friction": math.inf, "limit_dampratio": 
           "solimp_power": math.inf}
 
 
+def _bounds(name: str, unit: str) -> tuple[float, float]:
+    lo, hi = _BOUNDS[unit]
+    return lo, _UPPER.get(name, hi)
+
+
 def _p(unit: str):
     """A geometry field of ``unit`` (bounds of the unit unless in ``_UPPER``)."""
     return field(metadata={"unit": unit})
@@ -175,6 +180,16 @@ class PedestrianGeometry:
     leg_contact_dmax: float = _p("1")
     rows: tuple[GeometryRow, ...] = field(default=(), compare=False, repr=False)
 
+    def __post_init__(self):
+        # the same bounds as a table row, for a geometry made in code (dataclasses.replace)
+        for f in fields(self):
+            if f.name != "rows":
+                v = getattr(self, f.name)
+                lo, hi = _bounds(f.name, f.metadata["unit"])
+                if not (isinstance(v, (int, float)) and math.isfinite(v) and lo < v <= hi):
+                    raise InputError(f"geometry.{f.name}", v,
+                                     f"a finite number in ({lo}, {hi}] {f.metadata['unit']}")
+
     # -- quantities derived from the rows (formulas here, numbers in the table) -----------------
     def radii(self, limb: str) -> tuple[float, float]:
         """Capsule radii (proximal, distal) / stature of ``thigh``, ``shank``, ``upper_arm``,
@@ -274,8 +289,7 @@ def _row(where: str, line: int, r: dict) -> GeometryRow:
         value = float(r.get("value") or "")
     except ValueError:
         raise InputError(f"{at} column 'value'", r.get("value"), "a number") from None
-    lo, hi = _BOUNDS[meta["unit"]]
-    hi = _UPPER.get(name, hi)
+    lo, hi = _bounds(name, meta["unit"])
     if not (math.isfinite(value) and lo < value <= hi):
         raise InputError(f"{at} column 'value'", value, f"a finite number in ({lo}, {hi}]")
     status = (r.get("status") or "").strip()
