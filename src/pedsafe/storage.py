@@ -1,9 +1,11 @@
-"""Storage faults as named errors, output folders checked before work, and the memory available.
+"""Storage faults as named errors, atomic file writes, output folders checked before work, and
+the memory available.
 
 Every store (study, optimisation, population) and every command that writes files goes through
 these helpers, so a damaged ledger, a read-only folder or a full disk ends in one
 :class:`~pedsafe.errors.StorageError` that names the file, says what is wrong and what to do,
-instead of a traceback after the work is done.
+instead of a traceback after the work is done; and a file is either its old self or complete,
+never half-written (:func:`atomic_write`).
 """
 
 from __future__ import annotations
@@ -13,11 +15,14 @@ import errno
 import json
 import os
 import sqlite3
+from collections.abc import Callable
 from pathlib import Path
 
 from .errors import InputError, StorageError
 
 __all__ = [
+    "atomic_write",
+    "atomic_write_text",
     "available_memory_bytes",
     "check_output_dir",
     "check_memory",
@@ -26,7 +31,9 @@ __all__ = [
     "sqlite_storage_error",
     "os_storage_error",
     "read_json_file",
+    "guard_ledger_method",
     "guard_ledger_methods",
+    "ledger_faults",
 ]
 
 #: Remedy for a damaged file of a resumable store.
@@ -101,27 +108,92 @@ def os_errors(path=None):
         raise os_storage_error(exc, path) from None
 
 
-def guard_ledger_methods(cls):
-    """Class decorator for a store with a ``ledger_path``: each of its own methods (not dunder
-    methods, not ``lock``/``close``) turns SQLite errors on the ledger and ``OSError`` into
+@contextlib.contextmanager
+def ledger_faults(path):
+    """:func:`ledger_errors` of the ledger ``path``, and an ``OSError`` as the
+    :class:`StorageError` of its folder."""
+    try:
+        with ledger_errors(path):
+            yield
+    except OSError as exc:
+        raise os_storage_error(exc, Path(path).parent) from None
+
+
+def guard_ledger_method(fn):
+    """Decorator of a method of a store with a ``ledger_path``: it runs under
+    :func:`ledger_faults`, so SQLite errors on the ledger and ``OSError`` become a
     :class:`StorageError` naming the file."""
     import functools
 
-    def wrap(fn):
-        @functools.wraps(fn)
-        def guarded(self, *args, **kwargs):
-            try:
-                with ledger_errors(self.ledger_path):
-                    return fn(self, *args, **kwargs)
-            except OSError as exc:
-                raise os_storage_error(exc, self.ledger_path.parent) from None
+    @functools.wraps(fn)
+    def guarded(self, *args, **kwargs):
+        with ledger_faults(self.ledger_path):
+            return fn(self, *args, **kwargs)
 
-        return guarded
+    return guarded
 
+
+def guard_ledger_methods(cls):
+    """Class decorator for a store with a ``ledger_path``: :func:`guard_ledger_method` on each of
+    its own methods (not dunder methods, static or class methods, nor ``lock``/``close``)."""
     for name, value in list(vars(cls).items()):
-        if callable(value) and not name.startswith("__") and name not in ("lock", "close") and not isinstance(value, type):
-            setattr(cls, name, wrap(value))
+        if (callable(value) and not name.startswith("__") and name not in ("lock", "close")
+                and not isinstance(value, type | staticmethod | classmethod)):
+            setattr(cls, name, guard_ledger_method(value))
     return cls
+
+
+def atomic_write(path, write: Callable[[Path], object], *, durable: bool = False) -> Path:
+    """Write the file ``path`` atomically: ``write(tmp)`` fills a temporary file beside it, which
+    is then renamed onto ``path`` (:func:`os.replace`, atomic within one file system).
+
+    The temporary file is hidden and keeps the suffix of ``path``, ``.NAME.tmp-PID.EXT`` (writers
+    such as Pillow and pandas pick the format from it). If ``write`` or the rename raises, the
+    temporary file is removed and ``path`` is untouched; a killed process leaves at worst that
+    hidden file, never a half-written ``path``. The file gets the permissions of a new file
+    (``0o666`` less the umask).
+
+    Parameters
+    ----------
+    path : path-like
+        The file to write; its folder must exist.
+    write : callable
+        ``write(tmp)`` writes the whole content to the path ``tmp``; its return value is ignored.
+    durable : bool
+        Also ``fsync`` the file before the rename, so that once this returns the content
+        survives an operating-system crash or power loss (plans and summaries of the stores).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    OSError
+        As raised by ``write`` or the rename (callers name it: :func:`os_errors`).
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
+    try:
+        write(tmp)
+        if durable:
+            fd = os.open(tmp, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def atomic_write_text(path, text: str, *, durable: bool = False) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`atomic_write`); returns ``path``."""
+    return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"), durable=durable)
 
 
 def read_json_file(path, what: str):

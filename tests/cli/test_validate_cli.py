@@ -78,7 +78,7 @@ def test_report_written_and_failure_exits_nonzero(app, tmp_path):
     assert "| HeadF_Melvin_2p0mps | head | ok | ImpactFvsT | corridor | 1.00 |" in text
     assert "Fake_Raises failed:** raised RuntimeError: boom" in text
     assert (out / "figures" / "HeadF_Melvin_2p0mps.png").stat().st_size > 1000
-    assert not list(out.rglob("*.tmp"))  # atomic writes leave no temporaries
+    assert not list(out.rglob("*.tmp*"))  # atomic writes leave no temporaries
 
 
 def test_selected_modes_only(app, tmp_path):

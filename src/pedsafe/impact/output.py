@@ -30,9 +30,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import time as _time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +40,7 @@ import pyarrow.parquet as pq
 
 from ..errors import InputError
 from ..signals import Channel, ChannelSet
+from ..storage import atomic_write, atomic_write_text
 
 __all__ = [
     "CHANNELS_FILE",
@@ -83,30 +83,9 @@ _META_KEY = b"pedsafe"
 _TRAJECTORY_POINTS = ("head", "t1", "t8", "pelvis")
 
 
-# -- atomic files --------------------------------------------------------------------------------
-def atomic_write(path, write: Callable[[Path], None]) -> Path:
-    """Write ``path`` atomically: ``write(tmp)`` fills a temporary file beside it, then rename.
-
-    The temporary name keeps the suffix of ``path`` (writers such as Pillow pick the format
-    from it). If ``write`` raises, the temporary file is removed and ``path`` is untouched.
-    """
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
-
-
-def _write_text(path: Path, text: str) -> Path:
-    return atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
-
-
+# -- atomic files (pedsafe.storage) ----------------------------------------------------------------
 def _write_json(path: Path, obj) -> Path:
-    return _write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
+    return atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
 
 
 # -- channels ------------------------------------------------------------------------------------
@@ -318,7 +297,7 @@ def write_outputs(result, out_dir, assessment=None, *, plots: bool = True,
             write_animation(result, out / ANIMATION_FILE)
             files.append(ANIMATION_FILE)
     if jitter is not None:
-        _write_text(out / JITTER_FILE, jitter.csv_text())
+        atomic_write_text(out / JITTER_FILE, jitter.csv_text())
         files.append(JITTER_FILE)
     files.append(SUMMARY_FILE)
     wall = None if started is None else _time.perf_counter() - started

@@ -44,13 +44,14 @@ import numpy as np
 from .. import __version__
 from ..errors import InputError
 from ..provenance import Provenance
+from ..storage import atomic_write, atomic_write_text
 from ..study.executors import Executor, make_executor
 from ..study.run import DEFAULT_END_TIMES_S, resolve_simulator, simulator_name
 from ..study.store import simulator_provenance
 from ..vehicle import VehicleDesign, design_space
 from .algorithms import Algorithm, Termination, default_algorithm, minimize
 from .problem import PARETO, DesignProblem
-from .store import Evaluator, OptimisationStore, _atomic_write_text
+from .store import Evaluator, OptimisationStore
 
 __all__ = [
     "DEFAULT_RESCORE_SAMPLES",
@@ -237,10 +238,10 @@ def run_optimisation(
                 result.optima = _optima(problem, trace, ev, rescore)
                 if doe is not None:
                     result.comparison = _compare(problem, result.optima, doe, ev, rescore)
-                _atomic_write_text(store.path / "optimum.json", json.dumps(
+                atomic_write_text(store.path / "optimum.json", json.dumps(
                     {"problem": problem.to_json_dict(), "simulator": sim_name, "rescore_samples": rescore[0],
                      "rescore_seed": rescore[1], "optima": result.optima, "comparison": result.comparison},
-                    indent=2, allow_nan=False) + "\n")
+                    indent=2, allow_nan=False) + "\n", durable=True)
                 files["optimum"] = str(store.path / "optimum.json")
                 ddir = store.path / "designs"
                 ddir.mkdir(exist_ok=True)
@@ -254,7 +255,8 @@ def run_optimisation(
                 files["pareto_plot"] = str(store.path / "pareto.png")
             result.files = files
             result.wall_s = time.perf_counter() - t0
-            _atomic_write_text(store.path / "summary.json", json.dumps(result.to_json_dict(), indent=2, allow_nan=False) + "\n")
+            atomic_write_text(store.path / "summary.json", json.dumps(result.to_json_dict(), indent=2, allow_nan=False) + "\n",
+                              durable=True)
     finally:
         if own and ex is not None:
             ex.close()
@@ -439,13 +441,14 @@ def _write_trace(store: OptimisationStore, problem: DesignProblem, trace, ev: Ev
 
 
 def _write_csv(path: Path, header, rows) -> None:
-    tmp = path.with_name(f"{path.name}.tmp")
-    with open(tmp, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        for r in rows:
-            w.writerow([repr(float(x)) if isinstance(x, float | np.floating) else x for x in r])
-    tmp.replace(path)
+    def fill(tmp: Path) -> None:
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            for r in rows:
+                w.writerow([repr(float(x)) if isinstance(x, float | np.floating) else x for x in r])
+
+    atomic_write(path, fill)
 
 
 def pareto_figure(store: OptimisationStore, problem: DesignProblem, ev: Evaluator, optima: Mapping, doe=None):

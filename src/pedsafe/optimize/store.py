@@ -26,20 +26,16 @@ continues where it stopped with exactly the designs an uninterrupted run would h
 
 from __future__ import annotations
 
-import contextlib
-import hashlib
 import json
-import os
-import sqlite3
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, StorageError
-from ..storage import guard_ledger_methods, read_json_file
-from ..study import ledger
+from .. import ledger
+from ..errors import InputError
+from ..ledger import LEDGER_FILE, PlanLedger, design_key
+from ..storage import guard_ledger_methods
 from ..study.executors import Executor
 from ..study.run import DEFAULT_SCORE_CHUNK, RunTask, execute_run, score_chunk
 from ..study.store import LOSS_COLUMNS, StudyLockedError
@@ -61,169 +57,33 @@ __all__ = [
 OPTIMIZE_FORMAT = "pedsafe.optimize"
 OPTIMIZE_VERSION = 1
 CONFIG_FILE = "optimize.json"
-LEDGER_FILE = "ledger.sqlite"
-_LOCK_FILE = ".lock"
-#: Seconds a writer waits for a reader's lock (as the study store).
-_BUSY_TIMEOUT_S = 30.0
 #: Loss columns an objective can use.
 _LOSS_NAMES = ("LYLF", "LYLD", "LYLC")
 
 
-def design_key(u) -> str:
-    """Ledger key of a normalised design: SHA-256 of its 21 float64 values (little-endian)."""
-    arr = np.ascontiguousarray(np.asarray(u, dtype="<f8"))
-    return hashlib.sha256(arr.tobytes()).hexdigest()
-
-
 @guard_ledger_methods
-class OptimisationStore:
-    """An optimisation directory: plan (``optimize.json``) and ledger.
+class OptimisationStore(PlanLedger):
+    """An optimisation directory: plan (``optimize.json``) and ledger with the per-speed runs and
+    losses tables.
 
-    Parameters
-    ----------
-    path : path-like
-        Directory (created if missing).
-    plan : mapping
-        The plan (JSON-ready). If the directory already holds one, every key must be equal,
-        else :class:`~pedsafe.errors.InputError` names the first that differs.
-    plan_keys : sequence of str, optional
-        Keys of ``plan`` that must match on resume (default all); other keys (e.g. the
-        termination) may change between invocations and are rewritten.
+    ``OptimisationStore(path, plan, plan_keys=None)``: a :class:`pedsafe.ledger.PlanLedger`
+    (plan checked on resume, connection, transactions, the designs table, the lock).
     """
 
-    #: Plan file, its ``format`` / ``version`` tags, and what the directory holds (messages). A
-    #: store of another workflow on the same ledger (``pedsafe.population.store``) sets its own.
-    config_file = CONFIG_FILE
-    plan_format = OPTIMIZE_FORMAT
-    plan_version = OPTIMIZE_VERSION
-    kind = "optimisation"
-    made_by = "pedsafe optimize"
+    config_file, plan_format, plan_version = CONFIG_FILE, OPTIMIZE_FORMAT, OPTIMIZE_VERSION
+    kind, made_by = "optimisation", "pedsafe optimize"
+    #: A second runner gets :class:`~pedsafe.study.StudyLockedError` (as for a study).
+    locked_error = StudyLockedError
+    space = staticmethod(design_space)
 
-    def __init__(self, path, plan: Mapping, plan_keys: Sequence[str] | None = None):
-        root = Path(path)
-        if root.exists() and not root.is_dir():
-            raise InputError("DIR", str(root), "a directory (or a path to create)")
-        root.mkdir(parents=True, exist_ok=True)
-        self.path = root
-        cfg = root / self.config_file
-        plan = {"format": self.plan_format, "version": self.plan_version, **dict(plan)}
-        keys = tuple(plan_keys) if plan_keys is not None else tuple(plan)
-        if cfg.is_file():
-            stored = read_plan(root, config_file=self.config_file, plan_format=self.plan_format,
-                               made_by=self.made_by)
-            for k in ("format", "version", *keys):
-                if _canonical(stored.get(k)) != _canonical(plan.get(k)):
-                    raise InputError(
-                        f"{self.config_file} {k}", plan.get(k),
-                        f"{stored.get(k)!r}, the value this {self.kind} was created with (a different plan needs a new directory)",
-                    )
-            merged = {**stored, **{k: v for k, v in plan.items() if k not in keys}}
-            if merged != stored:
-                _atomic_write_text(cfg, json.dumps(merged, indent=2) + "\n")
-            self.plan = merged
-        else:
-            _atomic_write_text(cfg, json.dumps(plan, indent=2) + "\n")
-            self.plan = plan
-        self._conn: sqlite3.Connection | None = None
-        self._ensure_schema()
-
-    # -- connection -----------------------------------------------------------------------------
-    @property
-    def ledger_path(self) -> Path:
-        return self.path / LEDGER_FILE
-
-    def _db(self) -> sqlite3.Connection:
-        if self._conn is None:
-            self._conn = ledger.connect(self.path / LEDGER_FILE, _BUSY_TIMEOUT_S)
-        return self._conn
-
-    def close(self) -> None:
-        if self._conn is not None:
-            self._conn.close()
-            self._conn = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def _transaction(self):
-        return ledger.transaction(self._db())
-
-    def _ensure_schema(self) -> None:
-        n = len(design_space())
-        ucols, xcols = ledger.design_columns_ddl(n)
-        lcols = ledger.loss_columns_ddl(LOSS_COLUMNS)
-        with self._transaction() as db:
-            db.execute(f"CREATE TABLE IF NOT EXISTS designs (design_id INTEGER PRIMARY KEY, key TEXT UNIQUE NOT NULL, {ucols}, {xcols})")
-            db.execute(ledger.RUNS_TABLE_DDL)
-            db.execute(
-                "CREATE TABLE IF NOT EXISTS losses (design_id INTEGER NOT NULL, speed_kph REAL NOT NULL, "
-                f"samples INTEGER NOT NULL, seed INTEGER NOT NULL, {lcols}, "
-                "PRIMARY KEY (design_id, speed_kph, samples, seed))"
-            )
-
-    @contextlib.contextmanager
-    def lock(self):
-        """Hold ``flock(DIR/.lock)`` while running (as a study); a second runner gets
-        :class:`~pedsafe.study.StudyLockedError`."""
-        try:
-            import fcntl
-        except ImportError:  # pragma: no cover - not POSIX
-            yield
-            return
-        fd = os.open(self.path / _LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                raise StudyLockedError(f"{self.kind} {str(self.path)!r} is being run by another process") from None
-            yield
-        finally:
-            os.close(fd)
-
-    # -- designs ----------------------------------------------------------------------------------
-    def design_ids(self, U) -> np.ndarray:
-        """Ids of normalised designs ``U`` (n, 21), inserting new ones in one transaction."""
-        U = np.atleast_2d(np.asarray(U, dtype=float))
-        keys = [design_key(u) for u in U]
-        db = self._db()
-        known = dict(db.execute(
-            f"SELECT key, design_id FROM designs WHERE key IN ({','.join('?' * len(keys))})", keys
-        ).fetchall()) if keys else {}
-        new = [(k, u) for k, u in zip(keys, U, strict=True) if k not in known]
-        if new:
-            sp = design_space()
-            n = len(sp)
-            cols = ", ".join(["key"] + [f"u_{i}" for i in range(1, n + 1)] + [f"x_{i}" for i in range(1, n + 1)])
-            marks = ", ".join("?" * (1 + 2 * n))
-            seen = set()
-            rows = []
-            for k, u in new:
-                if k in seen:
-                    continue
-                seen.add(k)
-                rows.append((k, *map(float, u), *map(float, sp.to_physical(u))))
-            with self._transaction() as tx:
-                tx.executemany(f"INSERT INTO designs ({cols}) VALUES ({marks})", rows)
-            known = dict(db.execute(
-                f"SELECT key, design_id FROM designs WHERE key IN ({','.join('?' * len(keys))})", keys
-            ).fetchall())
-        return np.array([known[k] for k in keys], dtype=int)
-
-    def design_values(self, ids=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(ids, u, x) of the given (default all) designs, in the order given (or by id)."""
-        n = len(design_space())
-        cols = ", ".join(["design_id"] + [f"u_{i}" for i in range(1, n + 1)] + [f"x_{i}" for i in range(1, n + 1)])
-        rows = self._db().execute(f"SELECT {cols} FROM designs ORDER BY design_id").fetchall()
-        arr = np.array(rows, dtype=float).reshape(len(rows), 1 + 2 * n)
-        all_ids = arr[:, 0].astype(int)
-        if ids is not None:
-            pos = {d: i for i, d in enumerate(all_ids)}
-            sel = [pos[int(d)] for d in ids]
-            arr, all_ids = arr[sel], all_ids[sel]
-        return all_ids, arr[:, 1 : 1 + n], arr[:, 1 + n :]
+    def tables(self) -> tuple[str, ...]:
+        return (
+            *super().tables(),
+            ledger.RUNS_TABLE_DDL,
+            "CREATE TABLE IF NOT EXISTS losses (design_id INTEGER NOT NULL, speed_kph REAL NOT NULL, "
+            f"samples INTEGER NOT NULL, seed INTEGER NOT NULL, {ledger.loss_columns_ddl(LOSS_COLUMNS)}, "
+            "PRIMARY KEY (design_id, speed_kph, samples, seed))",
+        )
 
     # -- runs -------------------------------------------------------------------------------------
     def run_status(self, ids, speeds) -> dict[tuple[int, float], str]:
@@ -231,7 +91,7 @@ class OptimisationStore:
         ids = [int(d) for d in ids]
         if not ids:
             return {}
-        rows = self._db().execute(
+        rows = self.connection().execute(
             f"SELECT design_id, speed_kph, status FROM runs WHERE design_id IN ({','.join('?' * len(ids))})", ids
         ).fetchall()
         wanted = {float(v) for v in speeds}
@@ -240,18 +100,14 @@ class OptimisationStore:
     def commit_run(self, rec) -> None:
         """Record one :class:`~pedsafe.study.run.RunRecord` in its own transaction."""
         r = rec.result
-        mj = json.dumps(dict(r.metrics), allow_nan=False, sort_keys=True)
-        sj = json.dumps(dict(r.summary), allow_nan=False, sort_keys=True)
-        with self._transaction() as tx:
-            tx.execute(
-                "INSERT INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (int(rec.design_id), float(rec.speed_kph), r.status, r.reason, mj, sj, rec.started, rec.finished, rec.worker),
-            )
+        with self.transaction() as tx:
+            ledger.insert_run(tx, rec.design_id, rec.speed_kph, r.status, r.reason, r.metrics, r.summary,
+                              rec.started, rec.finished, rec.worker)
 
     def run_metrics(self, ids, speed_kph: float) -> list[dict | None]:
         """Metrics of the ok run of each design at ``speed_kph`` (None if failed or missing)."""
         out = []
-        db = self._db()
+        db = self.connection()
         for d in ids:
             row = db.execute(
                 "SELECT status, metrics_json FROM runs WHERE design_id = ? AND speed_kph = ?", (int(d), float(speed_kph))
@@ -264,7 +120,7 @@ class OptimisationStore:
         ids = [int(d) for d in ids]
         if not ids:
             return {}
-        rows = self._db().execute(
+        rows = self.connection().execute(
             f"SELECT design_id, speed_kph, reason FROM runs WHERE status = 'failed' AND design_id IN ({','.join('?' * len(ids))}) "
             "ORDER BY design_id, speed_kph", ids
         ).fetchall()
@@ -277,7 +133,7 @@ class OptimisationStore:
         """Every recorded run: design_id, speed_kph, status, reason, metrics..., worker."""
         import pandas as pd
 
-        rows = self._db().execute(
+        rows = self.connection().execute(
             "SELECT design_id, speed_kph, status, reason, metrics_json, started, finished, worker FROM runs ORDER BY design_id, speed_kph"
         ).fetchall()
         recs = []
@@ -287,7 +143,7 @@ class OptimisationStore:
         return pd.DataFrame(recs)
 
     def count_runs(self) -> int:
-        return int(self._db().execute("SELECT count(*) FROM runs").fetchone()[0])
+        return int(self.connection().execute("SELECT count(*) FROM runs").fetchone()[0])
 
     # -- losses -----------------------------------------------------------------------------------
     def losses(self, ids, speeds, samples: int, seed: int) -> dict[str, np.ndarray]:
@@ -299,7 +155,7 @@ class OptimisationStore:
         if not ids:
             return out
         cols = ", ".join(LOSS_COLUMNS)
-        rows = self._db().execute(
+        rows = self.connection().execute(
             f"SELECT design_id, speed_kph, {cols} FROM losses WHERE samples = ? AND seed = ? "
             f"AND design_id IN ({','.join('?' * len(set(ids)))})",
             (int(samples), int(seed), *sorted(set(ids))),
@@ -323,7 +179,7 @@ class OptimisationStore:
         if not ids:
             return []
         wanted = {float(v) for v in speeds}
-        rows = self._db().execute(
+        rows = self.connection().execute(
             "SELECT r.design_id, r.speed_kph, r.metrics_json FROM runs r WHERE r.status = 'ok' "
             f"AND r.design_id IN ({','.join('?' * len(ids))}) AND NOT EXISTS (SELECT 1 FROM losses l WHERE "
             "l.design_id = r.design_id AND l.speed_kph = r.speed_kph AND l.samples = ? AND l.seed = ?) "
@@ -334,14 +190,12 @@ class OptimisationStore:
 
     def commit_losses(self, rows: Sequence[Mapping], samples: int, seed: int) -> None:
         """Record loss rows (``design_id, speed_kph`` + LOSS_COLUMNS) in one transaction."""
-        cols = ", ".join(["design_id", "speed_kph", "samples", "seed", *LOSS_COLUMNS])
-        marks = ", ".join("?" * (4 + len(LOSS_COLUMNS)))
         values = [
             (int(r["design_id"]), float(r["speed_kph"]), int(samples), int(seed), *(float(r[c]) for c in LOSS_COLUMNS))
             for r in rows
         ]
-        with self._transaction() as tx:
-            tx.executemany(f"INSERT INTO losses ({cols}) VALUES ({marks})", values)
+        with self.transaction() as tx:
+            ledger.insert_rows(tx, "losses", ["design_id", "speed_kph", "samples", "seed", *LOSS_COLUMNS], values)
 
     def score(self, ids, speeds, samples: int, seed: int, executor: Executor | None = None,
               chunk: int | None = None) -> int:
@@ -367,16 +221,8 @@ class OptimisationStore:
 def read_plan(path, *, config_file: str = CONFIG_FILE, plan_format: str = OPTIMIZE_FORMAT,
               made_by: str = "pedsafe optimize") -> dict:
     """The stored plan of an optimisation directory (``optimize.json``; the keywords name
-    another store's plan file and format)."""
-    cfg = Path(path) / config_file
-    if not cfg.is_file():
-        raise InputError("DIR", str(path), f"a directory with {config_file} (made by `{made_by}`)")
-    obj = read_json_file(cfg, "the plan")
-    if not isinstance(obj, dict):
-        raise StorageError(cfg, "the plan is not a JSON object", "restore it from a backup, or delete the directory and run again")
-    if obj.get("format") != plan_format:
-        raise InputError(f"{config_file} format", obj.get("format"), plan_format)
-    return obj
+    another store's plan file and format): :func:`pedsafe.ledger.read_plan`."""
+    return ledger.read_plan(path, config_file=config_file, plan_format=plan_format, made_by=made_by)
 
 
 @dataclass(frozen=True)
@@ -512,15 +358,3 @@ class Evaluator:
         F = self.problem.objectives({k: batch.losses[k] for k in _LOSS_NAMES})
         return F, batch.failed
 
-
-def _canonical(value):
-    return json.loads(json.dumps(value, sort_keys=True))
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)

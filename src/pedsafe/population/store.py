@@ -8,7 +8,7 @@ directory::
 
     DIR/population.json   the plan: designs (label, source, SI values), scenarios, seed,
                           virtual pedestrians, end time, time step, population model
-    DIR/ledger.sqlite     pedsafe.study.ledger (WAL, one writer, one transaction per run):
+    DIR/ledger.sqlite     pedsafe.ledger (WAL, one writer, one transaction per run):
         designs(design_id, key, u_1..u_21, x_1..x_21)   -- the optimisation store's table,
                                                          keyed by the SHA-256 of u
         scenario_runs(design_id, kind, scenario, status, reason, LYLF, LYLF_se, ...,
@@ -21,9 +21,10 @@ directory::
     DIR/summary.json      what the latest invocation did
     DIR/.lock             flock held while running (one runner per directory)
 
-:class:`PopulationStore` is :class:`pedsafe.optimize.store.OptimisationStore` (plan check,
-ledger connection, transactions, the designs table, the lock) with the scenario table in
-place of the per-speed runs and losses tables. A killed run loses only the tasks in flight
+:class:`PopulationStore` is a :class:`pedsafe.ledger.PlanLedger`, as
+:class:`pedsafe.optimize.store.OptimisationStore` is (plan check, ledger connection,
+transactions, the designs table, the lock), with the scenario table in place of the per-speed
+runs and losses tables. A killed run loses only the tasks in flight
 (at most two per worker); running it again schedules only the missing ones, and each task is a
 pure function of its arguments, so the resumed table equals an uninterrupted one bit for bit.
 """
@@ -44,12 +45,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import __version__
+from .. import __version__, ledger
 from ..errors import InputError
-from ..optimize.store import OptimisationStore, _atomic_write_text, design_key
+from ..ledger import PlanLedger, design_key
 from ..provenance import Provenance, provenance
-from ..storage import guard_ledger_methods
-from ..study import ledger
+from ..storage import atomic_write, atomic_write_text, guard_ledger_methods
+from ..study.store import StudyLockedError
 from ..vehicle import VehicleDesign, design_space
 from .model import PopulationModel
 from .run import (
@@ -128,30 +129,30 @@ def model_from_json(obj: Mapping) -> PopulationModel:
 
 
 @guard_ledger_methods
-class PopulationStore(OptimisationStore):
-    """A population directory: the optimisation store with a scenario table (module docstring)."""
+class PopulationStore(PlanLedger):
+    """A population directory: a :class:`pedsafe.ledger.PlanLedger` (plan check, connection,
+    transactions, the designs table of the optimisation store, the lock) with the scenario
+    table (module docstring)."""
 
-    config_file = CONFIG_FILE
-    plan_format = POPULATION_FORMAT
-    plan_version = POPULATION_VERSION
-    kind = "population run"
-    made_by = "pedsafe population"
+    config_file, plan_format, plan_version = CONFIG_FILE, POPULATION_FORMAT, POPULATION_VERSION
+    kind, made_by = "population run", "pedsafe population"
+    #: A second runner gets :class:`~pedsafe.study.StudyLockedError` (as for a study).
+    locked_error = StudyLockedError
+    space = staticmethod(design_space)
 
-    def _ensure_schema(self) -> None:
-        ucols, xcols = ledger.design_columns_ddl(len(design_space()))
+    def tables(self) -> tuple[str, ...]:
         lcols = ledger.loss_columns_ddl([c for n in LOSS_NAMES for c in (n, f"{n}_se")])
-        with self._transaction() as db:
-            db.execute(f"CREATE TABLE IF NOT EXISTS designs (design_id INTEGER PRIMARY KEY, key TEXT UNIQUE NOT NULL, {ucols}, {xcols})")
-            db.execute(
-                "CREATE TABLE IF NOT EXISTS scenario_runs (design_id INTEGER NOT NULL REFERENCES designs(design_id), "
-                "kind TEXT NOT NULL CHECK (kind IN ('population', 'reference')), scenario INTEGER NOT NULL, "
-                "status TEXT NOT NULL CHECK (status IN ('ok', 'failed')), reason TEXT NOT NULL, "
-                f"{lcols}, finished TEXT, worker TEXT, PRIMARY KEY (design_id, kind, scenario))"
-            )
+        return (
+            *super().tables(),
+            "CREATE TABLE IF NOT EXISTS scenario_runs (design_id INTEGER NOT NULL REFERENCES designs(design_id), "
+            "kind TEXT NOT NULL CHECK (kind IN ('population', 'reference')), scenario INTEGER NOT NULL, "
+            "status TEXT NOT NULL CHECK (status IN ('ok', 'failed')), reason TEXT NOT NULL, "
+            f"{lcols}, finished TEXT, worker TEXT, PRIMARY KEY (design_id, kind, scenario))",
+        )
 
     def done(self) -> set[tuple[int, str, int]]:
         """``(design_id, kind, scenario)`` of every recorded task."""
-        rows = self._db().execute("SELECT design_id, kind, scenario FROM scenario_runs").fetchall()
+        rows = self.connection().execute("SELECT design_id, kind, scenario FROM scenario_runs").fetchall()
         return {(int(d), str(k), int(s)) for d, k, s in rows}
 
     def commit_task(self, design_id: int, kind: str, scenario: int, result: Mapping) -> None:
@@ -161,13 +162,11 @@ class PopulationStore(OptimisationStore):
         values = [None if result.get(c) is None else float(result[c]) for c in cols]
         worker = f"{socket.gethostname()}:{os.getpid()}"
         finished = datetime.now(UTC).isoformat(timespec="milliseconds")
-        marks = ", ".join("?" * (5 + len(cols) + 2))
         try:
-            with self._transaction() as tx:
-                tx.execute(
-                    f"INSERT INTO scenario_runs (design_id, kind, scenario, status, reason, {', '.join(cols)}, finished, worker) "
-                    f"VALUES ({marks})",
-                    (int(design_id), kind, int(scenario), str(result["status"]), str(result["reason"]), *values, finished, worker),
+            with self.transaction() as tx:
+                ledger.insert_rows(
+                    tx, "scenario_runs", ["design_id", "kind", "scenario", "status", "reason", *cols, "finished", "worker"],
+                    [(int(design_id), kind, int(scenario), str(result["status"]), str(result["reason"]), *values, finished, worker)],
                 )
         except sqlite3.IntegrityError:
             raise InputError("task", (int(design_id), kind, int(scenario)), "a task not yet recorded") from None
@@ -176,7 +175,7 @@ class PopulationStore(OptimisationStore):
         """Every recorded task as the task result dict (``status``, ``reason`` and, when ok,
         every loss and its ``_se``), keyed ``(design_id, kind, scenario)``."""
         cols = [c for n in LOSS_NAMES for c in (n, f"{n}_se")]
-        rows = self._db().execute(
+        rows = self.connection().execute(
             f"SELECT design_id, kind, scenario, status, reason, {', '.join(cols)} FROM scenario_runs"
         ).fetchall()
         out = {}
@@ -187,7 +186,7 @@ class PopulationStore(OptimisationStore):
         return out
 
     def count(self) -> int:
-        return int(self._db().execute("SELECT count(*) FROM scenario_runs").fetchone()[0])
+        return int(self.connection().execute("SELECT count(*) FROM scenario_runs").fetchone()[0])
 
 
 @dataclass
@@ -326,9 +325,8 @@ def run_population(
     root = Path(path)
     stored = None
     if (root / CONFIG_FILE).is_file():
-        from ..optimize.store import read_plan
-
-        stored = read_plan(root, config_file=CONFIG_FILE, plan_format=POPULATION_FORMAT, made_by="pedsafe population")
+        stored = ledger.read_plan(root, config_file=CONFIG_FILE, plan_format=POPULATION_FORMAT,
+                                  made_by=PopulationStore.made_by)
     if designs is None:
         if stored is None:
             raise InputError("designs", None, "one or more designs (or a directory holding a population plan to resume)")
@@ -389,7 +387,8 @@ def run_population(
                 out.table = table
                 out.files = _write_outputs(root, plan, table, long)
             out.wall_s = time.perf_counter() - t0
-            _atomic_write_text(root / SUMMARY_FILE, json.dumps(out.to_json_dict(), indent=2, allow_nan=False) + "\n")
+            atomic_write_text(root / SUMMARY_FILE, json.dumps(out.to_json_dict(), indent=2, allow_nan=False) + "\n",
+                              durable=True)
     finally:
         store.close()
     return out
@@ -495,18 +494,11 @@ def _paired_differences(table: pd.DataFrame, long: pd.DataFrame) -> tuple[np.nda
 
 def _write_outputs(root: Path, plan: Mapping, table: pd.DataFrame, long: pd.DataFrame) -> dict:
     files = {}
-    path = root / TABLE_FILE
-    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
-    table.to_csv(tmp, index=False, float_format="%.17g")
-    os.replace(tmp, path)
+    path = atomic_write(root / TABLE_FILE, lambda tmp: table.to_csv(tmp, index=False, float_format="%.17g"))
     files["table"] = str(path)
-    path = root / SCENARIOS_FILE
-    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
-    long.to_parquet(tmp, index=False)
-    os.replace(tmp, path)
+    path = atomic_write(root / SCENARIOS_FILE, lambda tmp: long.to_parquet(tmp, index=False))
     files["scenarios"] = str(path)
-    path = root / REPORT_FILE
-    _atomic_write_text(path, report_markdown(plan, table, long))
+    path = atomic_write_text(root / REPORT_FILE, report_markdown(plan, table, long), durable=True)
     files["report"] = str(path)
     return files
 

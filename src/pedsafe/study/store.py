@@ -43,7 +43,6 @@ disk) raise :class:`pedsafe.errors.StorageError` naming the file and what to do.
 from __future__ import annotations
 
 import contextlib
-import functools
 import json
 import math
 import os
@@ -55,15 +54,22 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from ..errors import InputError, PedsafeError, StorageError
+from .. import __version__, ledger
+from ..errors import InputError, StorageError
+from ..ledger import BUSY_TIMEOUT_S, LEDGER_FILE, LOCK_FILE, Ledger, LedgerLockedError
 from ..loss import DEFAULT_SAMPLES, HEAD_REGIONS, METRIC_NAMES
 from ..metrics import METRICS
 from ..provenance import Provenance, provenance
 from ..regions import REGIONS, check_region
-from ..storage import ledger_errors, os_errors, read_json_file
+from ..storage import (
+    atomic_write,
+    atomic_write_text,
+    guard_ledger_method,
+    ledger_errors,
+    os_errors,
+    read_json_file,
+)
 from ..vehicle import design_space
-from . import ledger
 
 __all__ = [
     "STUDY_FORMAT",
@@ -91,17 +97,13 @@ STUDY_FORMAT = "pedsafe.study"
 #: ``version`` of the study directory layout written by this module.
 STUDY_VERSION = 1
 CONFIG_FILE = "study.json"
-LEDGER_FILE = "ledger.sqlite"
 SUMMARY_FILE = "summary.json"
 RESULTS_DIR = "results"
-_LOCK_FILE = ".lock"
 #: Loss columns of :func:`pedsafe.loss.estimate_batch`, in its order.
 LOSS_COLUMNS: tuple[str, ...] = tuple(c for n in METRIC_NAMES for c in (n, f"{n}_se")) + (
     "fallback_draws",
     "uncoded_draws",
 )
-#: Seconds a writer waits for a lock held by a reader before giving up (sqlite3 ``timeout``).
-_BUSY_TIMEOUT_S = 30.0
 #: Omitted-region sets the study report uses: each region alone (the §9.3 ranking) and the head
 #: regions together (the §9.4.5 scenario without head injuries).
 REPORT_OMISSIONS: tuple[tuple[str, ...], ...] = tuple((r,) for r in REGIONS) + (tuple(HEAD_REGIONS),)
@@ -243,8 +245,8 @@ class StudyConfig:
                 )
 
 
-class StudyLockedError(PedsafeError):
-    """Another process is running this study."""
+class StudyLockedError(LedgerLockedError):
+    """Another process is running this study (or optimisation, or population run)."""
 
 
 def design_matrix(config: StudyConfig) -> np.ndarray:
@@ -320,11 +322,11 @@ def create_locked(root: Path, config: StudyConfig, *, designs_u=None, made_dir: 
     _discard_unplanned_ledger(root)
     study = Study(root, config)
     try:
-        study._ensure_schema()
+        study.ensure_schema()
         study._ensure_designs(designs_u)
         study.close()
         with os_errors(cfg_path):
-            _atomic_write_text(cfg_path, json.dumps(config.to_json_dict(), indent=2) + "\n")
+            atomic_write_text(cfg_path, json.dumps(config.to_json_dict(), indent=2) + "\n", durable=True)
     except BaseException:
         study.close()
         if not cfg_path.exists():
@@ -382,25 +384,10 @@ def lock_held(root) -> bool:
 
 
 def _shared_lock(root) -> int | bool | None:
-    """A shared lock on ``DIR/.lock`` for a reader: its file descriptor, ``None`` when there is no
-    lock file (no process has run the study here), ``False`` when a runner holds the lock."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX
-        return None
-    try:
-        fd = os.open(Path(root) / _LOCK_FILE, os.O_RDONLY)
-    except OSError:
-        return None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        os.close(fd)
-        return False
-    return fd
+    """A shared lock on ``DIR/.lock`` for a reader (:func:`pedsafe.ledger.shared_lock`)."""
+    return ledger.shared_lock(Path(root) / LOCK_FILE)
 
 
-@contextlib.contextmanager
 def study_lock(root):
     """Hold the exclusive lock of the study in ``root`` (``DIR/.lock``, flock).
 
@@ -411,40 +398,13 @@ def study_lock(root):
     StorageError
         If the lock file cannot be created (a read-only folder).
     """
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX: no lock, documented in docs/study.md
-        yield
-        return
     root = Path(root)
-    with os_errors(root / _LOCK_FILE):
-        fd = os.open(root / _LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise StudyLockedError(
-                f"study {str(root)!r} is being run by another process (or read by `study report`); "
-                "wait for it or stop it"
-            ) from None
-        yield
-    finally:
-        os.close(fd)
+    return ledger.exclusive_lock(root / LOCK_FILE, lambda: StudyLockedError(
+        f"study {str(root)!r} is being run by another process (or read by `study report`); wait for it or stop it"))
 
 
-def _guarded(method):
-    """Run a :class:`Study` method with its ledger's SQLite errors named (:class:`StorageError`)."""
-
-    @functools.wraps(method)
-    def wrapper(self, *args, **kwargs):
-        with ledger_errors(self.ledger_path):
-            return method(self, *args, **kwargs)
-
-    return wrapper
-
-
-class Study:
-    """A study directory: configuration, ledger and exports.
+class Study(Ledger):
+    """A study directory: configuration, ledger (:class:`pedsafe.ledger.Ledger`) and exports.
 
     Use :func:`open_study` or :func:`create_study`. Reading methods return new pandas
     DataFrames; writing methods are used by :func:`pedsafe.study.run.run_study` (one writer).
@@ -463,20 +423,12 @@ class Study:
 
     # -- connection -----------------------------------------------------------------------------
     @property
-    def ledger_path(self) -> Path:
-        return self.path / LEDGER_FILE
-
-    @property
     def results_dir(self) -> Path:
         return self.path / RESULTS_DIR
 
-    def _db(self) -> sqlite3.Connection:
-        if self._conn is None:
-            if self.readonly:
-                self._conn = self._connect_readonly()
-            else:
-                self._conn = ledger.connect(self.ledger_path, _BUSY_TIMEOUT_S)
-        return self._conn
+    def open_connection(self) -> sqlite3.Connection:
+        """A writer's connection, or for a read-only study :meth:`_connect_readonly`."""
+        return self._connect_readonly() if self.readonly else super().open_connection()
 
     def _connect_readonly(self) -> sqlite3.Connection:
         """Nobody runs the study and everything is in the main file: hold a shared study lock (no
@@ -486,9 +438,9 @@ class Study:
         self._reader_lock = _shared_lock(self.path)
         wal = self.ledger_path.with_name(LEDGER_FILE + "-wal")
         if self._reader_lock is not False and not (wal.exists() and wal.stat().st_size > 0):
-            return ledger.connect_readonly(self.ledger_path, _BUSY_TIMEOUT_S, immutable=True)
+            return ledger.connect_readonly(self.ledger_path, BUSY_TIMEOUT_S, immutable=True)
         self._release_reader_lock()
-        conn = ledger.connect_readonly(self.ledger_path, _BUSY_TIMEOUT_S)
+        conn = ledger.connect_readonly(self.ledger_path, BUSY_TIMEOUT_S)
         conn.execute("SELECT count(*) FROM sqlite_master").fetchone()  # fails here if -shm cannot be made
         return conn
 
@@ -506,7 +458,7 @@ class Study:
             yield self
             return
         with ledger_errors(self.ledger_path):
-            db = self._db()
+            db = self.connection()
             db.execute("BEGIN")
             db.execute("SELECT count(*) FROM designs").fetchone()  # the snapshot starts at the first read
         self._in_snapshot = True
@@ -523,9 +475,7 @@ class Study:
 
     def close(self) -> None:
         """Close the ledger connection (reopened on the next call)."""
-        if self._conn is not None:
-            self._conn.close()
-            self._conn = None
+        super().close()
         self._release_reader_lock()
 
     def __del__(self):
@@ -536,25 +486,18 @@ class Study:
     def __enter__(self) -> Study:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def _transaction(self):
+    def transaction(self):
+        """A write transaction (:meth:`pedsafe.ledger.Ledger.transaction`); refused read-only."""
         self._writable()
-        return ledger.transaction(self._db())
+        return super().transaction()
 
-    @_guarded
-    def _ensure_schema(self) -> None:
-        n = len(design_space())
-        ucols, xcols = ledger.design_columns_ddl(n)
-        lcols = ledger.loss_columns_ddl(LOSS_COLUMNS)
-        with self._transaction() as db:
-            db.execute(f"CREATE TABLE IF NOT EXISTS designs (design_id INTEGER PRIMARY KEY, {ucols}, {xcols})")
-            db.execute(ledger.RUNS_TABLE_DDL)
-            db.execute(
-                "CREATE TABLE IF NOT EXISTS losses (design_id INTEGER NOT NULL, speed_kph REAL NOT NULL, "
-                f"omit TEXT NOT NULL, {lcols}, PRIMARY KEY (design_id, speed_kph, omit))"
-            )
+    def tables(self) -> tuple[str, ...]:
+        return (
+            ledger.designs_table_ddl(len(design_space()), keyed=False),
+            ledger.RUNS_TABLE_DDL,
+            "CREATE TABLE IF NOT EXISTS losses (design_id INTEGER NOT NULL, speed_kph REAL NOT NULL, "
+            f"omit TEXT NOT NULL, {ledger.loss_columns_ddl(LOSS_COLUMNS)}, PRIMARY KEY (design_id, speed_kph, omit))",
+        )
 
     def _given_designs(self, designs_u):
         if designs_u is None:
@@ -564,11 +507,11 @@ class Study:
             raise InputError("designs_u", given.shape, f"shape ({self.config.n_designs}, {len(design_space())})")
         return given
 
-    @_guarded
+    @guard_ledger_method
     def _check_designs(self, designs_u=None) -> None:
         """Check that the ledger holds the plan's designs (and ``designs_u``, if given)."""
         given = self._given_designs(designs_u)
-        count = self._db().execute("SELECT count(*) FROM designs").fetchone()[0]
+        count = self.connection().execute("SELECT count(*) FROM designs").fetchone()[0]
         if count != self.config.n_designs:
             raise StorageError(
                 self.ledger_path, f"the ledger holds {count} designs where {CONFIG_FILE} plans {self.config.n_designs}",
@@ -577,23 +520,20 @@ class Study:
         if given is not None and not np.array_equal(self.design_values()[0], given):
             raise InputError("designs_u", "other designs", f"the designs stored in {LEDGER_FILE} (a new plan needs a new directory)")
 
-    @_guarded
+    @guard_ledger_method
     def _ensure_designs(self, designs_u=None) -> None:
         given = self._given_designs(designs_u)
-        count = self._db().execute("SELECT count(*) FROM designs").fetchone()[0]
+        count = self.connection().execute("SELECT count(*) FROM designs").fetchone()[0]
         if count:
             self._check_designs(designs_u)
             return
         u = design_matrix(self.config) if given is None else given
         x = design_space().to_physical(u)
-        n = u.shape[1]
-        cols = ", ".join(["design_id"] + [f"u_{i}" for i in range(1, n + 1)] + [f"x_{i}" for i in range(1, n + 1)])
-        marks = ", ".join("?" * (1 + 2 * n))
-        with self._transaction() as tx:
+        cols = ["design_id", *ledger.design_columns(u.shape[1])]
+        with self.transaction() as tx:
             for lo in range(0, u.shape[0], _DESIGN_INSERT_CHUNK):
                 hi = min(lo + _DESIGN_INSERT_CHUNK, u.shape[0])
-                rows = [(i, *map(float, u[i]), *map(float, x[i])) for i in range(lo, hi)]
-                tx.executemany(f"INSERT INTO designs ({cols}) VALUES ({marks})", rows)
+                ledger.insert_rows(tx, "designs", cols, [(i, *map(float, u[i]), *map(float, x[i])) for i in range(lo, hi)])
 
     # -- locking --------------------------------------------------------------------------------
     def lock(self):
@@ -607,12 +547,12 @@ class Study:
         return study_lock(self.path)
 
     # -- reading --------------------------------------------------------------------------------
-    @_guarded
+    @guard_ledger_method
     def design_values(self) -> tuple[np.ndarray, np.ndarray]:
         """(u, x): normalised and SI design arrays, shape (n_designs, 21), row i = design_id i."""
         n = len(design_space())
-        cols = ", ".join([f"u_{i}" for i in range(1, n + 1)] + [f"x_{i}" for i in range(1, n + 1)])
-        rows = self._db().execute(f"SELECT {cols} FROM designs ORDER BY design_id").fetchall()
+        cols = ", ".join(ledger.design_columns(n))
+        rows = self.connection().execute(f"SELECT {cols} FROM designs ORDER BY design_id").fetchall()
         arr = np.array(rows, dtype=float).reshape(len(rows), 2 * n)
         return arr[:, :n], arr[:, n:]
 
@@ -628,10 +568,10 @@ class Study:
         )
         return frame
 
-    @_guarded
+    @guard_ledger_method
     def run_records(self) -> list[dict]:
         """Every finished run as a dict (metrics and summary parsed), ordered by design, speed."""
-        cur = self._db().execute(
+        cur = self.connection().execute(
             "SELECT design_id, speed_kph, status, reason, metrics_json, summary_json, started, finished, worker "
             "FROM runs ORDER BY design_id, speed_kph"
         )
@@ -726,30 +666,30 @@ class Study:
         frame = pd.concat([cached, fresh], ignore_index=True) if len(cached) else fresh
         return frame.sort_values(["design_id", "speed_kph"], kind="stable").reset_index(drop=True)
 
-    @_guarded
+    @guard_ledger_method
     def _loss_frame(self, key: str):
         import pandas as pd
 
         cols = ", ".join(LOSS_COLUMNS)
-        rows = self._db().execute(
+        rows = self.connection().execute(
             f"SELECT design_id, speed_kph, {cols} FROM losses WHERE omit = ? ORDER BY design_id, speed_kph", (key,)
         ).fetchall()
         frame = pd.DataFrame(rows, columns=["design_id", "speed_kph", *LOSS_COLUMNS])
         return frame.astype({"design_id": "int64", "speed_kph": "float64", **{c: "float64" for c in LOSS_COLUMNS}})
 
-    @_guarded
+    @guard_ledger_method
     def counts(self) -> dict[str, int]:
         """``{"total", "done", "ok", "failed", "scored"}`` run counts."""
-        db = self._db()
+        db = self.connection()
         by_status = dict(db.execute("SELECT status, count(*) FROM runs GROUP BY status").fetchall())
         scored = db.execute("SELECT count(*) FROM losses WHERE omit = ''").fetchone()[0]
         ok, failed = int(by_status.get("ok", 0)), int(by_status.get("failed", 0))
         return {"total": self.config.n_runs, "done": ok + failed, "ok": ok, "failed": failed, "scored": int(scored)}
 
-    @_guarded
+    @guard_ledger_method
     def pending_runs(self) -> list[tuple[int, float]]:
         """(design_id, speed_kph) of every run not yet in the ledger, design-major order."""
-        done = set(self._db().execute("SELECT design_id, speed_kph FROM runs").fetchall())
+        done = set(self.connection().execute("SELECT design_id, speed_kph FROM runs").fetchall())
         return [
             (d, v)
             for d in range(self.config.n_designs)
@@ -757,10 +697,10 @@ class Study:
             if (d, v) not in done
         ]
 
-    @_guarded
+    @guard_ledger_method
     def unscored_runs(self, omit: str = "") -> list[tuple[int, float, dict]]:
         """(design_id, speed_kph, metrics) of ok runs without a ``losses`` row for ``omit``."""
-        rows = self._db().execute(
+        rows = self.connection().execute(
             "SELECT r.design_id, r.speed_kph, r.metrics_json FROM runs r WHERE r.status = 'ok' AND NOT EXISTS "
             "(SELECT 1 FROM losses l WHERE l.design_id = r.design_id AND l.speed_kph = r.speed_kph AND l.omit = ?) "
             "ORDER BY r.design_id, r.speed_kph",
@@ -783,7 +723,7 @@ class Study:
         return obj
 
     # -- writing (one writer: the parent process) -----------------------------------------------
-    @_guarded
+    @guard_ledger_method
     def commit_run(
         self,
         design_id: int,
@@ -806,27 +746,20 @@ class Study:
         if not 0 <= int(design_id) < self.config.n_designs:
             raise InputError("design_id", design_id, f"0 to {self.config.n_designs - 1}")
         self.config.end_time_for(speed_kph)
-        mj = json.dumps(dict(metrics), allow_nan=False, sort_keys=True)
-        sj = json.dumps(dict(summary), allow_nan=False, sort_keys=True)
         try:
-            with self._transaction() as tx:
-                tx.execute(
-                    "INSERT INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                    (int(design_id), float(speed_kph), status, reason, mj, sj, started, finished, worker),
-                )
+            with self.transaction() as tx:
+                ledger.insert_run(tx, design_id, speed_kph, status, reason, metrics, summary, started, finished, worker)
         except sqlite3.IntegrityError:
             raise InputError("run", (int(design_id), float(speed_kph)), "a run not yet recorded") from None
 
-    @_guarded
+    @guard_ledger_method
     def commit_losses(self, rows: Sequence[Mapping], omit: str = "") -> None:
         """Record loss rows (``design_id, speed_kph`` and :data:`LOSS_COLUMNS`) in one transaction."""
-        cols = ", ".join(["design_id", "speed_kph", "omit", *LOSS_COLUMNS])
-        marks = ", ".join("?" * (3 + len(LOSS_COLUMNS)))
         values = [
             (int(r["design_id"]), float(r["speed_kph"]), omit, *(float(r[c]) for c in LOSS_COLUMNS)) for r in rows
         ]
-        with self._transaction() as tx:
-            tx.executemany(f"INSERT INTO losses ({cols}) VALUES ({marks})", values)
+        with self.transaction() as tx:
+            ledger.insert_rows(tx, "losses", ["design_id", "speed_kph", "omit", *LOSS_COLUMNS], values)
 
     def export(self) -> dict[str, Path]:
         """Write ``results/designs.parquet``, ``runs.parquet`` and ``loss.parquet`` atomically."""
@@ -840,13 +773,9 @@ class Study:
             ("loss", self.losses()),
         ):
             path = self.results_dir / f"{name}.parquet"
-            tmp = path.with_suffix(f".parquet.tmp{os.getpid()}")
             try:
-                frame.to_parquet(tmp, index=False)
-                os.replace(tmp, path)
+                atomic_write(path, lambda tmp, f=frame: f.to_parquet(tmp, index=False))
             except OSError as exc:
-                with contextlib.suppress(OSError):
-                    tmp.unlink()
                 raise StorageError(path, f"cannot write the export ({exc})",
                                    "free disk space or make results/ writable, then run the command again "
                                    "(the ledger is intact; the exports are rewritten)") from None
@@ -858,7 +787,7 @@ class Study:
         self._writable()
         path = self.path / SUMMARY_FILE
         with os_errors(path):
-            _atomic_write_text(path, json.dumps(dict(summary), indent=2, allow_nan=False) + "\n")
+            atomic_write_text(path, json.dumps(dict(summary), indent=2, allow_nan=False) + "\n", durable=True)
         return path
 
 
@@ -896,20 +825,6 @@ def _read_config(path: Path) -> StudyConfig:
                            "restore it from a backup, or delete the directory and run again") from None
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
-
-
 def _ledger_files(root: Path) -> list[Path]:
     return [root / (LEDGER_FILE + suffix) for suffix in ("", "-wal", "-shm", "-journal")]
 
@@ -931,7 +846,7 @@ def _discard_unplanned_ledger(root: Path) -> None:
         _remove_ledger_files(root)
         return
     with ledger_errors(path):
-        conn = sqlite3.connect(path, timeout=_BUSY_TIMEOUT_S)
+        conn = sqlite3.connect(path, timeout=BUSY_TIMEOUT_S)
         try:
             has_runs = conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'runs'").fetchone()
             n_runs = conn.execute("SELECT count(*) FROM runs").fetchone()[0] if has_runs else 0
@@ -948,7 +863,7 @@ def _remove_new_dir(root: Path) -> None:
     """Undo a directory this process created for a study that was refused or failed."""
     _remove_ledger_files(root)
     with contextlib.suppress(FileNotFoundError):
-        (root / _LOCK_FILE).unlink()
+        (root / LOCK_FILE).unlink()
     with contextlib.suppress(OSError):
         root.rmdir()  # only if empty: anything else in it is not ours
 

@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import time
 import traceback
 from collections.abc import Sequence
@@ -29,6 +27,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..provenance import Provenance, provenance
+from ..storage import atomic_write, atomic_write_text
 from ..units import to_si
 from .modes import FAMILIES, ModeSpec, component_modes, missing_families
 from .reference import ModeResult
@@ -218,20 +217,9 @@ def write_report(run: ValidationRun, out_dir, *, figures: bool = True,
         if run.forman2015 is not None:
             figs[FORMAN_MODE] = _forman_figure(run.forman2015, out / _FIG_DIR)
     results = _results_dict(run, seed, figs)
-    _atomic_write(out / "results.json", json.dumps(results, indent=2, allow_nan=False) + "\n")
-    _atomic_write(out / "report.md", _markdown(run, seed, results, figs, command))
+    atomic_write_text(out / "results.json", json.dumps(results, indent=2, allow_nan=False) + "\n")
+    atomic_write_text(out / "report.md", _markdown(run, seed, results, figs, command))
     return results
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _num(v):
@@ -543,14 +531,7 @@ def _wholebody_figure(wb, folder: Path) -> str:
 
 
 def _save_figure(fig, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=_FIG_DPI, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=_FIG_DPI, format="png"))
 
 
 def _forman_markdown(rec, fig) -> list[str]:
