@@ -11,12 +11,12 @@ Re-running keeps the runs already made (resumable).
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pandas as pd
 
 from ..errors import InputError, StorageError
+from ..storage import atomic_write
 from .analysis import END_TIME_N_BEST, end_time_candidates
 from .executors import LocalExecutor
 from .run import RunTask, execute_run, resolve_simulator, score_chunk
@@ -120,8 +120,5 @@ def run_end_time_check(
     else:
         out = pd.concat([previous, new], ignore_index=True)
     out = out.sort_values(["speed_kph", "end_time_s", "design_id"], kind="stable").reset_index(drop=True)
-    target = Path(path) / END_TIME_CHECK_FILE
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-    out.to_parquet(tmp, index=False)
-    os.replace(tmp, target)
+    atomic_write(Path(path) / END_TIME_CHECK_FILE, lambda tmp: out.to_parquet(tmp, index=False))
     return out

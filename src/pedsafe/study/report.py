@@ -33,6 +33,7 @@ import typer
 from ..errors import InputError
 from ..provenance import provenance
 from ..regions import REGIONS
+from ..storage import atomic_write_text
 from . import analysis as an
 from . import figures as fg
 from .regression import PENTER, PREMOVE, stepwise_lm
@@ -481,11 +482,7 @@ def build_report(inputs: ReportInputs, out) -> Path:
     page = ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             "<title>pedsafe study report</title>"
             f"<style>{_CSS}</style></head><body>\n" + "\n".join(w.parts) + "\n</body></html>\n")
-    path = out / "report.html"
-    tmp = out / "report.html.tmp"
-    tmp.write_text(page, encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return atomic_write_text(out / "report.html", page)
 
 
 def read_end_time_losses(path) -> pd.DataFrame:

@@ -8,10 +8,11 @@ folder (written atomically), so the page states the whole cost of the result, no
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 from datetime import UTC, datetime
 from pathlib import Path
+
+from ..storage import atomic_write_text
 
 __all__ = ["TIMINGS_FILE", "load_timings", "add_timing", "total", "git_commit"]
 
@@ -30,9 +31,7 @@ def add_timing(work: Path, name: str, entry: dict) -> None:
     work = Path(work)
     t = load_timings(work)
     t.setdefault(name, []).append({**entry, "finished": datetime.now(UTC).isoformat(timespec="seconds")})
-    tmp = work / f"{TIMINGS_FILE}.tmp"
-    tmp.write_text(json.dumps(t, indent=2) + "\n")
-    os.replace(tmp, work / TIMINGS_FILE)
+    atomic_write_text(work / TIMINGS_FILE, json.dumps(t, indent=2) + "\n")
 
 
 def total(work: Path, name: str, key: str = "wall_s") -> float:
