@@ -24,6 +24,7 @@ MODULES = (
     "pedsafe.impact.run",
     "pedsafe.impact.scenario",
     "pedsafe.loss.montecarlo",
+    "pedsafe.ledger",
     "pedsafe.risk.functions",
     "pedsafe.scatter",
     "pedsafe.sensitivity.sobol",
