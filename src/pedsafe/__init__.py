@@ -18,7 +18,7 @@ The front door: ``pedsafe.simulate(design, scenario)`` (one impact), ``pedsafe.a
 
 from importlib import import_module
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 #: Stage sub-packages reachable as attributes (imported on first use).
 _STAGES = ("signals", "criteria", "risk", "loss", "vehicle", "pedestrian", "impact", "study",

@@ -26,7 +26,7 @@ from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 
-from . import __version__
+from ._version import __version__
 from .errors import InputError
 
 __all__ = ["Provenance", "SolverSettings", "provenance", "package_version", "GIT_TIMEOUT_S"]

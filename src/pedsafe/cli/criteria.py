@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from ..errors import InputError
+from ..metrics import METRICS
 from .common import handle_errors, print_json
 
 __all__ = ["EXAMPLE_FILE", "example_path", "criteria_command", "metrics_command", "register"]
@@ -54,8 +55,6 @@ def criteria_command(
     from rich.console import Console
     from rich.table import Table
 
-    from ..metrics import METRICS
-
     table = Table(title=f"Injury metrics: {Path(path).name}")
     table.add_column("metric")
     table.add_column("value", justify="right")
@@ -74,8 +73,6 @@ def metrics_command(
         "--json", help="Print one JSON object instead of a table.")] = False,
 ) -> None:
     """List the metric registry: name, SI unit and description."""
-    from ..metrics import METRICS
-
     if json_out:
         print_json({"metrics": {n: {"unit": s.unit, "description": s.description}
                                 for n, s in METRICS.items()}})

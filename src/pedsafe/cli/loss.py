@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from ..metrics import Metrics
 from .common import handle_errors, parse_number_list, print_json
 
 __all__ = ["register", "loss_command", "loss_convergence_command"]
@@ -45,7 +46,6 @@ def loss_command(
 ) -> None:
     """Expected NISS, WBFCI, P(death), LYLF, LYLD, LYLC with Monte Carlo standard errors."""
     from ..loss import METRIC_NAMES, estimate
-    from ..metrics import Metrics
 
     fci = None
     if fci_table is not None:
@@ -98,7 +98,6 @@ def loss_convergence_command(
 ) -> None:
     """Expected NISS, WBFCI and LYLC against the number of samples (the shape of seed Table 8.2)."""
     from ..loss import convergence
-    from ..metrics import Metrics
 
     frame = convergence(Metrics.read_json(metrics), sizes=_parse_sizes(sizes), seed=seed)
     if json_out:

@@ -10,6 +10,7 @@ import typer
 
 from ..errors import InputError
 from .common import handle_errors, parse_number_list, print_json
+from .study import parse_end_times, parse_speeds
 
 __all__ = ["register", "optimize_command", "parse_assignments", "parse_weights"]
 
@@ -76,8 +77,6 @@ def optimize_command(
         default_algorithm,
         run_optimisation,
     )
-    from .study import parse_end_times, parse_speeds
-
     sp = parse_speeds(speeds)
     problem = DesignProblem.from_physical(
         objective, sp, parse_weights(weights) if weights is not None else None,

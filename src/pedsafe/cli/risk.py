@@ -7,6 +7,8 @@ from typing import Annotated
 
 import typer
 
+from ..metrics import Metrics
+from ..regions import REGIONS
 from .common import handle_errors, print_json
 
 __all__ = ["register", "risk_command"]
@@ -25,8 +27,6 @@ def risk_command(
     ] = "seed",
 ) -> None:
     """Injury risk per body region: P(MAIS >= k) and P(MAIS = k), k = 0..6."""
-    from ..metrics import Metrics
-    from ..regions import REGIONS
     from ..risk import DEFAULT_SUBJECT, Subject, evaluate
 
     subject = Subject(

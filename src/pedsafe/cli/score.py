@@ -8,7 +8,9 @@ from typing import Annotated
 import typer
 
 from ..errors import InputError
+from ..regions import REGIONS
 from .common import handle_errors, print_json
+from .criteria import example_path
 
 __all__ = ["register", "score_command"]
 
@@ -35,7 +37,6 @@ def score_command(
     """Score one impact: injury metrics, risks for 17 body regions, and life years lost."""
     from ..assessment import assess
     from ..signals.readers import read_channels
-    from .criteria import example_path
 
     if example and file is not None:
         raise InputError("FILE", str(file), "no FILE together with --example")
@@ -57,8 +58,6 @@ def score_command(
 
     from rich.console import Console
     from rich.table import Table
-
-    from ..regions import REGIONS
 
     console = Console()
     risks = Table(title="Region risk: P(MAIS = k), %")

@@ -9,6 +9,9 @@ from typing import Annotated
 import typer
 
 from ..errors import InputError
+from ..scatter import run_jitter
+from ..storage import check_output_dir
+from ..units import to_si
 from .common import handle_errors, print_json
 
 __all__ = ["register", "simulate_command", "EXIT_FAILED_RUN"]
@@ -50,7 +53,6 @@ def simulate_command(
     from ..assessment import assess
     from ..impact import Scenario, simulate
     from ..impact.output import write_outputs
-    from ..storage import check_output_dir
     from ..vehicle import VehicleDesign, baseline
 
     vehicle = baseline() if design is None else VehicleDesign.read_json(design)
@@ -69,8 +71,6 @@ def simulate_command(
         assessment = assess(result.channels, samples=samples, seed=seed, age=age, mass=mass)
     scatter = None
     if jitter:
-        from ..scatter import run_jitter
-
         scatter = run_jitter(vehicle, scenario, jitter, seed=seed, samples=samples, age=age, mass=mass)
     summary = write_outputs(result, out, assessment, plots=plots, animation=animation,
                             started=started, jitter=scatter)
@@ -94,8 +94,6 @@ def _fmt(value, scale=1.0, spec=".3g"):
 def _print_table(summary: dict, assessment, out: Path) -> None:
     from rich.console import Console
     from rich.table import Table
-
-    from ..units import to_si
 
     ms = float(to_si(1.0, "ms")[0])
     table = Table(title=f"pedsafe simulate -> {out}")

@@ -1,18 +1,17 @@
-"""``pedsafe study``: the design-of-experiments study (``run``; ``report`` from pedsafe.study.report)."""
+"""``pedsafe study``: the design-of-experiments study (``run``, ``end-time-check``, ``report``)."""
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 from typing import Annotated
 
 import typer
-import typer.main
 
 from ..errors import InputError
 from .common import handle_errors, parse_number_list, print_json
 
-__all__ = ["register", "make_study_app", "run_command", "parse_speeds", "parse_end_times"]
+__all__ = ["register", "make_study_app", "run_command", "end_time_check_command", "report_command", "parse_speeds",
+           "parse_end_times"]
 
 
 def parse_speeds(text: str) -> tuple[float, ...]:
@@ -138,29 +137,36 @@ def end_time_check_command(
     typer.echo(f"end-time check: {len(out)} re-runs ({ok} ok) in {Path(directory) / END_TIME_CHECK_FILE}")
 
 
+@handle_errors
+def report_command(
+    directory: Annotated[Path, typer.Argument(help="Study directory (pedsafe study run).")],
+    out: Annotated[Path | None, typer.Option("--out", help="Output folder (default DIR/report).")] = None,
+    end_time_losses: Annotated[
+        Path | None,
+        typer.Option("--end-time-losses", help="CSV/Parquet of scored re-runs at another end time (Table 9.10)."),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the output paths as one JSON object.")] = False,
+) -> None:
+    """Tables, figures and a self-contained report.html of seed chapter 9's analysis."""
+    from ..study.report import read_end_time_losses, report_study
+
+    extra = read_end_time_losses(end_time_losses) if end_time_losses is not None else None
+    html_path = report_study(directory, out, end_time_losses=extra)
+    if as_json:
+        files = sorted(p.name for p in html_path.parent.iterdir() if p.suffix in (".csv", ".png", ".html"))
+        print_json({"report": str(html_path), "folder": str(html_path.parent), "files": files})
+    else:
+        typer.echo(f"report: {html_path}")
+
+
 def make_study_app(include_report: bool = True) -> typer.Typer:
-    """The ``study`` sub-app: ``run`` here, ``report`` from ``pedsafe.study.report`` if present
-    (its ``register_report(study_app)``) and ``include_report``."""
+    """The ``study`` sub-app: ``run``, ``end-time-check`` and (with ``include_report``) ``report``
+    (:func:`pedsafe.study.report.report_study`)."""
     study_app = typer.Typer(name="study", help="Design-of-experiments study (seed chapter 9).", no_args_is_help=True)
     study_app.command("run")(run_command)
     study_app.command("end-time-check")(end_time_check_command)
-    if not include_report:
-        return study_app
-    try:
-        report = importlib.import_module("pedsafe.study.report")
-    except ModuleNotFoundError as exc:
-        if exc.name != "pedsafe.study.report":
-            raise
-        report = None
-    register_report = getattr(report, "register_report", None)
-    if register_report is not None:
-        before = list(study_app.registered_commands), list(study_app.registered_groups)
-        register_report(study_app)
-        try:  # build the click group now, so a broken `report` cannot take `run` down with it
-            typer.main.get_command(study_app)
-        except Exception as exc:
-            study_app.registered_commands[:], study_app.registered_groups[:] = before
-            typer.echo(f"pedsafe: warning: `pedsafe study report` is unavailable ({type(exc).__name__}: {exc})", err=True)
+    if include_report:
+        study_app.command("report")(report_command)
     return study_app
 
 

@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from ..errors import InputError
 from .common import handle_errors, print_json
 
 __all__ = ["register", "validate_command", "EXIT_FAILED_MODE", "DEFAULT_OUT"]
@@ -29,7 +30,6 @@ def validate_command(
     json_out: Annotated[bool, typer.Option("--json", help="Print results.json on stdout.")] = False,
 ) -> None:
     """Run the component test modes and the whole-body test; write the validation report."""
-    from ..errors import InputError
     from ..validation.report import run_validation, write_report
 
     names = None

@@ -33,6 +33,7 @@ from scipy.spatial import ConvexHull
 
 from ..errors import InputError
 from ..vehicle.profile import ROOF_HEIGHT, profile
+from .atomic import atomic_write
 from .plots import agg_figure, display_factor
 
 __all__ = [
@@ -199,8 +200,6 @@ def write_animation(result, path, *, fps: float = PLAYBACK_FPS, slowdown: float 
     InputError
         If the frames are empty or malformed, or no resolution fits ``max_bytes``.
     """
-    from .output import atomic_write
-
     times, types, sizes, pos, mat, x_front = _frames_view(result.frames)
     if times.size == 0:
         raise InputError("frames.times", "0 frames", "at least one animation frame")

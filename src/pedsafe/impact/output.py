@@ -30,9 +30,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import time as _time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +39,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import InputError
+from ..provenance import provenance
 from ..signals import Channel, ChannelSet
+from .atomic import atomic_write
+from .run import simulator_settings
 
 __all__ = [
     "CHANNELS_FILE",
@@ -84,23 +86,6 @@ _TRAJECTORY_POINTS = ("head", "t1", "t8", "pelvis")
 
 
 # -- atomic files --------------------------------------------------------------------------------
-def atomic_write(path, write: Callable[[Path], None]) -> Path:
-    """Write ``path`` atomically: ``write(tmp)`` fills a temporary file beside it, then rename.
-
-    The temporary name keeps the suffix of ``path`` (writers such as Pillow pick the format
-    from it). If ``write`` raises, the temporary file is removed and ``path`` is untouched.
-    """
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
-
-
 def _write_text(path: Path, text: str) -> Path:
     return atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
 
@@ -238,9 +223,6 @@ def summary_dict(result, *, wall_s_total: float | None = None, files=()) -> dict
     ``files`` (names in DIR), ``provenance`` (:func:`pedsafe.provenance.provenance` with the
     scenario's time step and solver). Non-finite numbers (e.g. no head impact) are ``null``.
     """
-    from ..provenance import provenance
-    from .run import simulator_settings
-
     out = {k: _jsonable(v) for k, v in dict(result.summary).items()}
     out["status"] = str(result.status)
     out["reason"] = str(result.reason)

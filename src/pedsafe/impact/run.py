@@ -20,9 +20,12 @@ from functools import lru_cache
 import mujoco
 import numpy as np
 
+from ..criteria import evaluate
 from ..errors import InputError
 from ..pedestrian import PRESETS, Anthropometry, Stance, build
 from ..pedestrian.model import FOOT_FRICTION, fracture_pairs, joint_spring_actuators
+from ..provenance import SolverSettings
+from ..runresult import RunResult
 from ..signals import ChannelSet
 from ..vehicle import VehicleDesign
 from ..vehicle.profile import BODY_REGION
@@ -114,13 +117,10 @@ def simulate_run(design: VehicleDesign, speed_kph: float, end_time_s: float):
 
     Returns
     -------
-    pedsafe.study.run.RunResult
+    pedsafe.runresult.RunResult
         ``ok`` with the metrics of :func:`pedsafe.criteria.evaluate` and the finite numeric
         summary entries; or ``failed`` with the reason and no metrics.
     """
-    from ..criteria import evaluate
-    from ..study.run import RunResult
-
     res = simulate(design, Scenario(speed_kph=speed_kph, end_time_s=end_time_s))
     summary = {k: float(v) for k, v in res.summary.items()
                if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)}
@@ -143,8 +143,6 @@ def simulator_settings(scenario: Scenario = DEFAULT_SCENARIO):
     -------
     pedsafe.provenance.SolverSettings
     """
-    from ..provenance import SolverSettings
-
     if not isinstance(scenario, Scenario):
         raise InputError("scenario", type(scenario).__name__, "a pedsafe.impact.Scenario")
     model, _ = _compiled_template(scenario.pedestrian, scenario.stance, 0, scenario.time_step_s)

@@ -59,9 +59,13 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .. import risk
 from ..errors import InputError
+from ..metrics import Metrics
 from ..regions import MAX_AIS, REGIONS, check_region
-from ..risk.regions import DEFAULT_READING
+from ..risk import DEFAULT_SUBJECT, Subject
+from ..risk.regions import DEFAULT_READING, check_reading, region_specs
+from . import tables
 from .polytrauma import (
     FCI_MAX,
     FCI_MIN,
@@ -72,6 +76,7 @@ from .polytrauma import (
     _p_death,
     _wbfci_from_worst,
 )
+from .tables import remaining_life_expectancy
 
 __all__ = [
     "DEFAULT_SAMPLES",
@@ -248,16 +253,11 @@ def _check_years(value, field: str) -> float:
 
 
 def _default_remaining_years() -> float:
-    from ..risk import DEFAULT_SUBJECT
-    from .tables import remaining_life_expectancy
-
     return float(remaining_life_expectancy(DEFAULT_SUBJECT.age_years))
 
 
 def _resolve_subject_and_years(age, life_expectancy, subject):
     """Subject for the risk functions and LE - Age for Eq 8.3-8.4 (see estimate)."""
-    from ..risk import DEFAULT_SUBJECT, Subject
-
     if subject is not None and not isinstance(subject, Subject):
         raise InputError("subject", type(subject).__name__, "a pedsafe.risk.Subject")
     subj = DEFAULT_SUBJECT if subject is None else subject
@@ -271,8 +271,6 @@ def _resolve_subject_and_years(age, life_expectancy, subject):
             raise InputError("life_expectancy", life_expectancy, f"years >= age ({age_years:g} y)")
         remaining = le - age_years
     else:
-        from .tables import remaining_life_expectancy
-
         remaining = float(remaining_life_expectancy(age_years))
     return subj, _check_years(remaining, "remaining_years")
 
@@ -311,8 +309,6 @@ _WORD = np.dtype("<u8")  # explicit little-endian so byte j of a word holds bits
 
 def _load_tables(injury_table, fci_table):
     if injury_table is None or fci_table is None:
-        from . import tables
-
         if injury_table is None:
             injury_table = tables.default_injury_table()
         if fci_table is None:
@@ -377,8 +373,6 @@ def risk_top_levels(reading: str = DEFAULT_READING) -> Mapping[str, int]:
     seed reading, knee AIS2+), so the Monte Carlo II bin of ``k`` holds every code of the region
     with severity >= k (docs/equations/loss.md, decision (f)).
     """
-    from ..risk.regions import region_specs
-
     return MappingProxyType({name: max(spec.levels) for name, spec in region_specs(reading).items()
                              if spec.levels})
 
@@ -391,8 +385,6 @@ READING_TOP_LEVELS = "reading"
 
 
 def _check_reading(reading) -> str:
-    from ..risk.regions import check_reading
-
     return check_reading(reading)
 
 
@@ -762,9 +754,6 @@ def estimate(
     -------
     LossEstimate
     """
-    from .. import risk
-    from ..metrics import Metrics
-
     if not isinstance(metrics, Metrics):
         if not isinstance(metrics, Mapping):
             raise InputError("metrics", type(metrics).__name__, "a Metrics or a mapping of metric name -> value")
@@ -828,8 +817,6 @@ def estimate_batch(
     is_frame = isinstance(designs, pd.DataFrame)
     is_rows = isinstance(designs, list | tuple) and len(designs) > 0 and all(isinstance(d, Mapping) for d in designs)
     if is_frame or is_rows:
-        from .. import risk
-
         index = designs.index if is_frame else None
         subj, years = _resolve_subject_and_years(age, life_expectancy, subject)
         if remaining_years is not None:

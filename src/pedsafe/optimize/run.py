@@ -41,9 +41,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..errors import InputError
+from ..loss import DEFAULT_SAMPLES
 from ..provenance import Provenance
+from ..study import open_study
 from ..study.executors import Executor, make_executor
 from ..study.run import DEFAULT_END_TIMES_S, resolve_simulator, simulator_name
 from ..study.store import simulator_provenance
@@ -176,8 +178,6 @@ def run_optimisation(
     -------
     OptimisationResult
     """
-    from ..loss import DEFAULT_SAMPLES
-
     t0 = time.perf_counter()
     if not isinstance(problem, DesignProblem):
         raise InputError("problem", type(problem).__name__, "a DesignProblem")
@@ -354,8 +354,6 @@ def doe_candidates(path, problem: DesignProblem, sim_name: str) -> DoeCandidates
     DoeCandidates
         Normalised designs, their ids and the weighted loss per loss name, in years.
     """
-    from ..study import open_study
-
     study = open_study(path)
     cfg = study.config
     if cfg.simulator != sim_name:

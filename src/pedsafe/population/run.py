@@ -34,10 +34,13 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ..criteria import evaluate
 from ..errors import InputError
 from ..impact import Scenario, simulate
+from ..loss import estimate
 from ..pedestrian import DEFAULT_STANCE, Anthropometry, Stance
 from ..risk import DEFAULT_SUBJECT, Subject
+from ..study.executors import LocalExecutor
 from ..vehicle import VehicleDesign
 from .model import PopulationModel
 
@@ -189,9 +192,6 @@ def _scenario_of(row: dict, end_time_s, time_step_s) -> tuple[Scenario, float, f
 
 def _task(item) -> dict:
     """Simulate and score one (design, scenario); never raises for a bad run."""
-    from ..criteria import evaluate
-    from ..loss import estimate
-
     key, design, row, end_time_s, time_step_s, loss_samples, loss_seed = item
     out = {"key": key, "status": "failed", "reason": ""}
     try:
@@ -217,8 +217,6 @@ def _task(item) -> dict:
 def _run_tasks(items, workers: int) -> dict:
     if workers == 1:
         return {r["key"]: r for r in map(_task, items)}
-    from ..study.executors import LocalExecutor
-
     with LocalExecutor(workers, "processes") as ex:
         return {r["key"]: r for r in ex.map_unordered(_task, items)}
 

@@ -44,12 +44,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import __version__
+from .._version import __version__
 from ..errors import InputError
-from ..optimize.store import OptimisationStore, _atomic_write_text, design_key
+from ..impact import Scenario, simulator_settings
+from ..optimize.store import OptimisationStore, _atomic_write_text, design_key, read_plan
 from ..provenance import Provenance, provenance
 from ..storage import guard_ledger_methods
-from ..study import ledger
+from ..study import ledger, open_study
+from ..study.analysis import analysis_losses, exposure_weighted
+from ..study.executors import LocalExecutor
 from ..vehicle import VehicleDesign, design_space
 from .model import PopulationModel
 from .run import (
@@ -326,8 +329,6 @@ def run_population(
     root = Path(path)
     stored = None
     if (root / CONFIG_FILE).is_file():
-        from ..optimize.store import read_plan
-
         stored = read_plan(root, config_file=CONFIG_FILE, plan_format=POPULATION_FORMAT, made_by="pedsafe population")
     if designs is None:
         if stored is None:
@@ -398,8 +399,6 @@ def run_population(
 def _provenance(time_step_s: float) -> Provenance:
     """Provenance with the impact model's solver at ``time_step_s`` (not a plan key: the latest
     invocation's; summary.json has it too)."""
-    from ..impact import Scenario, simulator_settings
-
     return provenance(simulator_settings(Scenario(time_step_s=time_step_s)))
 
 
@@ -424,8 +423,6 @@ def _serial(items):
 
 
 def _pooled(items, workers):
-    from ..study.executors import LocalExecutor
-
     with LocalExecutor(workers, "processes") as ex:
         yield from ex.map_unordered(_task, items)
 
@@ -608,9 +605,6 @@ def designs_from_study(path, top: int, model: PopulationModel | None = None) -> 
         ``--from-study`` if ``path`` is not a study, is not finished, or lacks a speed of the
         model; ``--top`` if ``top`` is not 1 to the number of complete designs.
     """
-    from ..study import open_study
-    from ..study.analysis import analysis_losses, exposure_weighted
-
     root = Path(path)
     if not (root / "study.json").is_file():
         raise InputError("--from-study", str(root), "a study directory with study.json (made by `pedsafe study run`)")

@@ -36,6 +36,8 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
+from ..metrics import METRICS
+from .polynomial import polynomial_indices
 
 __all__ = [
     "ISHIGAMI_A",
@@ -605,8 +607,6 @@ def study_outputs(study, speed_kph: float, outputs: Iterable[str] = DEFAULT_OUTP
 
 
 def _metric_names() -> set[str]:
-    from ..metrics import METRICS
-
     return set(METRICS) | {"femur_moment_max", "tibia_moment_max"}
 
 
@@ -703,8 +703,6 @@ def compare_with_regression(result: SobolResult, output: str, regression, *, thr
         index of the fitted regression polynomial itself, closed form on uniform [0, 1]
         inputs), ``regression_rank``, ``regression_influential`` (in the model), ``agree``.
     """
-    from .surrogate import polynomial_indices
-
     table = result.table(output)
     variables = list(table.index)
     symbols = _symbols()

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..storage import check_memory
 from ..units import known_units, si_unit_of, to_si
 from .channel import Channel, ChannelSet
 from .isomme import read_iso_mme
@@ -170,8 +171,6 @@ def read_csv(path) -> ChannelSet:
     value is stored once as float64 (peak memory of ``pedsafe criteria`` 1.9-2.2 x the file size
     for 8-byte cells, benchmarks/criteria_memory.py).
     """
-    from ..storage import check_memory
-
     p = Path(path)
     if not p.is_file():
         raise InputError("path", str(p), "an existing CSV file")

@@ -30,6 +30,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..regions import REGIONS
+from ..vehicle import design_space
 
 __all__ = [
     "LOSS_METRICS",
@@ -141,8 +142,6 @@ def _speed_label(speed_kph: float) -> str:
 
 def variable_symbols() -> dict[str, str]:
     """Design variable name -> seed symbol (``bumper_bottom_depth`` -> ``v1``), Table 9.1 order."""
-    from ..vehicle import design_space
-
     return {v.name: v.symbol for v in design_space().variables}
 
 

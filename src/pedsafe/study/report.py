@@ -24,21 +24,21 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated
 
 import numpy as np
 import pandas as pd
-import typer
 
 from ..errors import InputError
 from ..provenance import provenance
 from ..regions import REGIONS
+from ..storage import check_output_dir
 from . import analysis as an
 from . import figures as fg
+from .endtime import read_end_time_check
 from .regression import PENTER, PREMOVE, stepwise_lm
-from .store import REPORT_OMISSIONS
+from .store import REPORT_OMISSIONS, lock_held, open_study
 
-__all__ = ["REPORT_DIRNAME", "ReportInputs", "build_report", "report_study", "register_report", "read_end_time_losses"]
+__all__ = ["REPORT_DIRNAME", "ReportInputs", "build_report", "report_study", "read_end_time_losses"]
 
 #: Folder of the report inside the study directory.
 REPORT_DIRNAME = "report"
@@ -520,10 +520,6 @@ def report_study(path, out=None, *, end_time_losses: pd.DataFrame | None = None)
     pathlib.Path
         Path of ``report.html``.
     """
-    from ..storage import check_output_dir
-    from .endtime import read_end_time_check
-    from .store import lock_held, open_study
-
     study = open_study(path, readonly=True)
     try:
         out_dir = check_output_dir(Path(path) / REPORT_DIRNAME if out is None else out,
@@ -564,29 +560,3 @@ def _snapshot_text(counts: Mapping[str, int], live: bool) -> str:
     if counts["done"] < counts["total"] or counts["scored"] < counts["ok"]:
         return rests + " The study is not complete: run `pedsafe study run DIR` to resume it."
     return rests
-
-
-def register_report(study_app) -> None:
-    """Add the ``report`` command to the ``pedsafe study`` typer sub-app."""
-    from ..cli.common import handle_errors, print_json
-
-    @handle_errors
-    def report_command(
-        directory: Annotated[Path, typer.Argument(help="Study directory (pedsafe study run).")],
-        out: Annotated[Path | None, typer.Option("--out", help="Output folder (default DIR/report).")] = None,
-        end_time_losses: Annotated[
-            Path | None,
-            typer.Option("--end-time-losses", help="CSV/Parquet of scored re-runs at another end time (Table 9.10)."),
-        ] = None,
-        as_json: Annotated[bool, typer.Option("--json", help="Print the output paths as one JSON object.")] = False,
-    ) -> None:
-        """Tables, figures and a self-contained report.html of seed chapter 9's analysis."""
-        extra = read_end_time_losses(end_time_losses) if end_time_losses is not None else None
-        html_path = report_study(directory, out, end_time_losses=extra)
-        if as_json:
-            files = sorted(p.name for p in html_path.parent.iterdir() if p.suffix in (".csv", ".png", ".html"))
-            print_json({"report": str(html_path), "folder": str(html_path.parent), "files": files})
-        else:
-            typer.echo(f"report: {html_path}")
-
-    study_app.command("report")(report_command)

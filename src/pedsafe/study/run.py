@@ -20,7 +20,6 @@ runs (or one scoring chunk) in flight; running it again resumes.
 
 from __future__ import annotations
 
-import math
 import os
 import socket
 import sys
@@ -28,29 +27,33 @@ import threading
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 
 from ..errors import InputError, StorageError
-from ..metrics import Metrics
+from ..loss import DEFAULT_SAMPLES
 from ..provenance import Provenance
+from ..runresult import STATUSES, RunResult
 from ..storage import check_memory, check_output_dir
 from ..vehicle import VehicleDesign
 from .executors import Executor, SchedulerSecurity, check_executor_options, make_executor
+from .scoring import DEFAULT_SCORE_CHUNK, score_chunk, score_runs
 from .store import (
     CONFIG_FILE,
     LEDGER_FILE,
-    LOSS_COLUMNS,
+    REPORT_OMISSIONS,
     RESULTS_DIR,
     Study,
     StudyConfig,
     create_locked,
+    omit_key,
     open_study,
     prepare_study_dir,
     simulator_provenance,
     study_lock,
 )
+from .synthetic import SyntheticSimulator
 
 __all__ = [
     "RunResult",
@@ -75,8 +78,6 @@ __all__ = [
     "PLAN_BYTES_PER_RUN",
 ]
 
-#: Run statuses.
-STATUSES = ("ok", "failed")
 #: Simulator names accepted by :func:`resolve_simulator`.
 SIMULATORS = ("mujoco", "synthetic")
 #: Designs of the seed's DOE (§9.2: "250 independent vehicle designs").
@@ -85,8 +86,6 @@ DEFAULT_DESIGNS = 250
 DEFAULT_SPEEDS_KPH = (25.0, 40.0)
 #: End times per speed, s (§9.2: "200 ms and 250 ms ... for the high and low speed").
 DEFAULT_END_TIMES_S = {25.0: 0.25, 40.0: 0.20}
-#: Ok runs scored per task and per committed transaction (a kill loses at most one chunk).
-DEFAULT_SCORE_CHUNK = 50
 #: Peak memory of :func:`pedsafe.loss.estimate_batch` per virtual pedestrian, bytes, whatever the
 #: number of runs in the chunk (it loops over runs): measured with tracemalloc, 377-428 bytes per
 #: sample for 1-50 runs and 20,000-80,000 samples (docs/study.md, "Plan checks"), rounded up.
@@ -97,52 +96,6 @@ LOSS_BYTES_PER_SAMPLE = 450
 #: 2,000 and 20,000 designs x 2 speeds) plus the list of ok runs to score (4,110 bytes per run with
 #: the synthetic simulator's 25 metrics) = 5,190, rounded up (docs/study.md, "Plan checks").
 PLAN_BYTES_PER_RUN = 6_000
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """What a simulator returns for one run.
-
-    Attributes
-    ----------
-    status : {"ok", "failed"}
-    reason : str
-        ``""`` when ok; otherwise why (e.g. ``"NaN in qpos at t = 0.0712 s"``).
-    metrics : mapping of str to float
-        :mod:`pedsafe.metrics` names, SI units; empty when failed. Validated on construction
-        (known names, finite, non-negative where physical).
-    summary : mapping of str to float
-        Finite run facts, e.g. ``head_impact_time_s``, ``head_impact_speed_mps``, ``wall_s``.
-    """
-
-    status: str
-    reason: str
-    metrics: Mapping[str, float] = field(default_factory=dict)
-    summary: Mapping[str, float] = field(default_factory=dict)
-
-    def __post_init__(self):
-        if self.status not in STATUSES:
-            raise InputError("status", self.status, "ok, failed")
-        if not isinstance(self.reason, str):
-            raise InputError("reason", self.reason, "a string")
-        if self.status == "ok" and self.reason:
-            raise InputError("reason", self.reason, '"" for an ok run')
-        if self.status == "failed" and not self.reason.strip():
-            raise InputError("reason", self.reason, "a non-empty reason for a failed run")
-        if self.status == "failed" and self.metrics:
-            raise InputError("metrics", dict(self.metrics), "no metrics for a failed run")
-        metrics = dict(Metrics(dict(self.metrics)).values)
-        summary = {}
-        for key, value in dict(self.summary).items():
-            try:
-                v = float(value)
-            except (TypeError, ValueError):
-                raise InputError(f"summary[{key}]", value, "a finite number") from None
-            if not math.isfinite(v):
-                raise InputError(f"summary[{key}]", value, "a finite number")
-            summary[str(key)] = v
-        object.__setattr__(self, "metrics", metrics)
-        object.__setattr__(self, "summary", summary)
 
 
 @dataclass(frozen=True)
@@ -227,8 +180,6 @@ def resolve_simulator(name: str, seed: int = 0, **options) -> Callable:
         yet -- the study never falls back to the test double silently.
     """
     if name == "synthetic":
-        from .synthetic import SyntheticSimulator
-
         return SyntheticSimulator(seed=seed, **options)
     if name == "mujoco":
         try:
@@ -275,50 +226,6 @@ def execute_run(task: RunTask, simulator: Callable) -> RunRecord:
     return RunRecord(task.design_id, task.speed_kph, result, started, _now(), _worker_id())
 
 
-def score_chunk(rows: Sequence[tuple[int, float, Mapping]], samples: int, seed: int, omit: str = "") -> list[dict]:
-    """Loss rows for ``(design_id, speed_kph, metrics)`` with :func:`pedsafe.loss.estimate_batch`.
-
-    Each row equals ``estimate_batch`` of that run alone (the uniforms are drawn once from
-    ``default_rng(seed)`` and shared), so chunking and the executor do not change any value.
-    """
-    from ..loss import estimate_batch
-
-    omit_regions = tuple(r for r in omit.split(",") if r)
-    frame = estimate_batch([dict(m) for _, _, m in rows], samples=samples, seed=seed, omit_regions=omit_regions)
-    out = []
-    for (d, v, _), values in zip(rows, frame[list(LOSS_COLUMNS)].to_numpy(dtype=float), strict=True):
-        out.append({"design_id": d, "speed_kph": v, **dict(zip(LOSS_COLUMNS, map(float, values), strict=True))})
-    return out
-
-
-def score_runs(
-    study: Study,
-    *,
-    omit: str = "",
-    chunk: int | None = None,
-    executor: Executor | None = None,
-    on_chunk: Callable[[int], None] | None = None,
-) -> int:
-    """Score every ok run of ``study`` without a loss row (for ``omit``); returns rows added."""
-    size = DEFAULT_SCORE_CHUNK if chunk is None else chunk
-    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
-        raise InputError("chunk", chunk, "an integer >= 1")
-    todo = study.unscored_runs(omit)
-    chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
-    cfg = study.config
-    if executor is None or len(chunks) < 2:
-        results = (score_chunk(c, cfg.loss_samples, cfg.seed, omit) for c in chunks)
-    else:
-        results = executor.map_unordered(score_chunk, chunks, cfg.loss_samples, cfg.seed, omit, window=executor.workers)
-    added = 0
-    for rows in results:
-        study.commit_losses(rows, omit)
-        added += len(rows)
-        if on_chunk is not None:
-            on_chunk(len(rows))
-    return added
-
-
 # ---------------------------------------------------------------------------------------------
 # The study
 # ---------------------------------------------------------------------------------------------
@@ -343,8 +250,6 @@ def plan_config(
         For a value that differs from the stored study (names the field) or a speed without an
         end time (no default outside 25 and 40 km/h).
     """
-    from ..loss import DEFAULT_SAMPLES
-
     root = Path(path)
     stored = None
     if (root / CONFIG_FILE).is_file():
@@ -596,8 +501,6 @@ def _run_locked(study: Study, config: StudyConfig, sim, ex: Executor, *, max_run
 
 
 def _score_omissions(study: Study, bar, ex: Executor, chunk: int | None) -> None:
-    from .store import REPORT_OMISSIONS, omit_key
-
     keys = [omit_key(r) for r in REPORT_OMISSIONS]
     todo = {k: len(study.unscored_runs(k)) for k in keys}
     if sum(todo.values()):

@@ -55,15 +55,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..errors import InputError, PedsafeError, StorageError
-from ..loss import DEFAULT_SAMPLES, HEAD_REGIONS, METRIC_NAMES
+from ..loss import DEFAULT_SAMPLES, HEAD_REGIONS
 from ..metrics import METRICS
 from ..provenance import Provenance, provenance
 from ..regions import REGIONS, check_region
 from ..storage import ledger_errors, os_errors, read_json_file
 from ..vehicle import design_space
 from . import ledger
+from .scoring import DEFAULT_SCORE_CHUNK, LOSS_COLUMNS, score_chunk, score_runs
 
 __all__ = [
     "STUDY_FORMAT",
@@ -95,11 +96,6 @@ LEDGER_FILE = "ledger.sqlite"
 SUMMARY_FILE = "summary.json"
 RESULTS_DIR = "results"
 _LOCK_FILE = ".lock"
-#: Loss columns of :func:`pedsafe.loss.estimate_batch`, in its order.
-LOSS_COLUMNS: tuple[str, ...] = tuple(c for n in METRIC_NAMES for c in (n, f"{n}_se")) + (
-    "fallback_draws",
-    "uncoded_draws",
-)
 #: Seconds a writer waits for a lock held by a reader before giving up (sqlite3 ``timeout``).
 _BUSY_TIMEOUT_S = 30.0
 #: Omitted-region sets the study report uses: each region alone (the §9.3 ranking) and the head
@@ -703,16 +699,12 @@ class Study:
         key = omit_key(regions)
         if self.readonly:
             return self._loss_with_omitted_in_memory(key, chunk)
-        from .run import score_runs  # run.py owns the scoring task
-
         score_runs(self, omit=key, chunk=chunk)
         return self._loss_frame(key)
 
     def _loss_with_omitted_in_memory(self, key: str, chunk: int | None):
         """Read-only study: the cached rows plus the missing ones scored here and not stored."""
         import pandas as pd
-
-        from .run import DEFAULT_SCORE_CHUNK, score_chunk
 
         cached = self._loss_frame(key)
         todo = self.unscored_runs(key)

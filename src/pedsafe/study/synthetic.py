@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..runresult import RunResult
 from ..vehicle import VehicleDesign, design_space
 
 __all__ = [
@@ -167,8 +168,6 @@ class SyntheticSimulator:
             raise InputError("cost_s", self.cost_s, "a finite number of seconds >= 0")
 
     def __call__(self, design: VehicleDesign, speed_kph: float, end_time_s: float):
-        from .run import RunResult  # run.py imports this module; avoid the cycle at import
-
         t0 = time.perf_counter()
         speed, end_time = _check_call(design, speed_kph, end_time_s)
         if self.cost_s > 0:

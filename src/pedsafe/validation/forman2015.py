@@ -36,7 +36,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..criteria import evaluate as evaluate_criteria
 from ..errors import InputError
+from ..impact import Scenario, simulate
 from ..pedestrian import Anthropometry, Stance
 from ..pedestrian.segments import segment_table
 from ..vehicle import VehicleDesign
@@ -232,9 +234,6 @@ class ReconstructionResult:
 
 
 def _subject_run(row, design, speed_kph, end_time_s, time_step_s) -> SubjectRun:
-    from ..criteria import evaluate as evaluate_criteria
-    from ..impact import Scenario, simulate
-
     stance = subject_stance(row)
     sc = Scenario(speed_kph=speed_kph, end_time_s=end_time_s, time_step_s=time_step_s,
                   pedestrian=subject_anthropometry(row), stance=stance)

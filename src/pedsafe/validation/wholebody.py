@@ -30,9 +30,13 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..criteria import evaluate as evaluate_criteria
 from ..errors import InputError
-from ..pedestrian import Stance
+from ..impact import Scenario, simulate
+from ..pedestrian import PRESETS, Stance
 from ..regions import region_index
+from ..risk import DEFAULT_SUBJECT, Subject
+from ..risk import evaluate as evaluate_risk
 from ..vehicle import VehicleDesign
 
 __all__ = [
@@ -337,9 +341,6 @@ def run_wholebody(*, design: VehicleDesign | None = None, speed_kph: float = WHO
         ``status="failed"`` with the reason when the simulation or the criteria fail (never raises
         on a numerical failure).
     """
-    from ..criteria import evaluate as evaluate_criteria
-    from ..impact import Scenario, simulate
-
     design = pdtg_buck() if design is None else design
     if not isinstance(design, VehicleDesign):
         raise InputError("design", type(design).__name__, "a pedsafe.vehicle.VehicleDesign")
@@ -395,8 +396,6 @@ def run_wholebody(*, design: VehicleDesign | None = None, speed_kph: float = WHO
 
 
 def _spread_row(res, speed_kph: float) -> dict:
-    from ..criteria import evaluate as evaluate_criteria
-
     nan = float("nan")
     row = {"speed_kph": float(speed_kph), "status": res.status,
            "head_impact_time_s": float(res.summary.get("head_impact_time_s", nan)) if res.ok else nan,
@@ -410,17 +409,12 @@ def _spread_row(res, speed_kph: float) -> dict:
 
 
 def _subject_of(pedestrian):
-    from ..pedestrian import PRESETS
-    from ..risk import DEFAULT_SUBJECT, Subject
-
     anthro = PRESETS[pedestrian] if isinstance(pedestrian, str) else pedestrian
     return Subject(age_years=DEFAULT_SUBJECT.age_years, mass_kg=anthro.mass_kg)
 
 
 def _risks_for_side(values: dict, side: str, subject):
     """Region risks with every two-sided metric read on one side (``x`` <- ``x_<side>``)."""
-    from ..risk import evaluate as evaluate_risk
-
     sided = dict(values)
     suffix = f"_{side}"
     for name, v in values.items():
