@@ -106,8 +106,7 @@ def _statements(tree: ast.Module):
             elif isinstance(child, ast.If) and _is_type_checking(child):
                 yield from visit(ast.Module(body=child.orelse, type_ignores=[]), in_function)
             else:
-                yield from visit(child, in_function or isinstance(
-                    child, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda))
+                yield from visit(child, in_function or isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef))
     yield from visit(tree, False)
 
 
@@ -309,6 +308,9 @@ def test_the_walker_sees_what_it_must():
     # relative import of a sibling package resolved to its __init__, and a submodule's parent run
     assert "pedsafe.signals" in by_source["pedsafe.impact.recording", False]
     assert {"pedsafe.risk.regions", "pedsafe.risk"} <= by_source["pedsafe.loss.montecarlo", False]
+    # `from . import ledger` reaches the submodule, not the package it is part of (already running)
+    assert "pedsafe.study.ledger" in by_source["pedsafe.study.store", False]
+    assert "pedsafe.study" not in by_source["pedsafe.study.store", False]
     # a function-level import is seen and marked so
     assert "pedsafe.impact" in by_source["pedsafe.study.run", True]
     assert heavy_loaded("pedsafe.impact") >= {"mujoco"}
@@ -318,8 +320,8 @@ def test_the_walker_sees_what_it_must():
 
 def test_layer_table_is_the_one_in_the_docs():
     text = ARCHITECTURE_DOC.read_text(encoding="utf-8")
-    block = re.search(r"<!-- layers -->\s*```text\n(.*?)```", text, re.S)
-    assert block, "docs/architecture.md has no ```text block after <!-- layers -->"
+    block = re.search(r"<!-- layers[^>]*-->\s*```text\n(.*?)```", text, re.S)
+    assert block, "docs/architecture.md has no ```text block after its <!-- layers --> comment"
     rows = tuple(tuple(e.strip() for e in line.split("|")) for line in block.group(1).strip().splitlines())
     assert rows == LAYERS, "docs/architecture.md and tests/test_architecture.py disagree on the layers"
 
