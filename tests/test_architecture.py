@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import ast
 import re
+import subprocess
+import sys
 from collections import defaultdict
 from dataclasses import dataclass
 from functools import cache
@@ -326,6 +328,16 @@ def test_layer_table_is_the_one_in_the_docs():
     assert rows == LAYERS, "docs/architecture.md and tests/test_architecture.py disagree on the layers"
 
 
-@pytest.mark.parametrize("module", ["pedsafe", "pedsafe.cli"])
+@pytest.mark.parametrize("module", ["pedsafe", *sorted(m for m in MODULES if layer_of(m)[1] == "pedsafe.cli")])
 def test_entry_points_import_nothing_heavy_but_typer(module):
+    """The front door and every command module: a stage that loads something heavy is imported
+    when its command runs, so ``pedsafe --help`` stays quick."""
     assert heavy_loaded(module) <= {"typer"}
+
+
+def test_cli_help_loads_no_stage():
+    code = ("import sys\nsys.argv = ['pedsafe', '--help']\nfrom pedsafe.cli import main\ntry:\n    main()\n"
+            "except SystemExit:\n    pass\n"
+            "print(','.join(m for m in ('mujoco', 'scipy', 'pandas', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.splitlines()[-1] == ""
