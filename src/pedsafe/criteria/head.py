@@ -61,7 +61,7 @@ ROTATION_CFC = 60
 
 #: BrIC critical angular velocities (x, y, z), rad/s, Takhounts et al. 2013, Stapp Car Crash J 57:
 #: 243-266, as listed by the Elemance BrIC knowledge-base page
-#: (https://www.elemance.com/knowledge-base/bric/); research/equations-check.md section 2.
+#: (https://www.elemance.com/knowledge-base/bric/); docs/research/equations-check.md section 2.
 BRIC_CRITICAL_CSDM = (66.2, 59.1, 44.25)
 #: BrIC critical values from the MPS-based calibration (same sources), rad/s.
 BRIC_CRITICAL_MPS = (66.3, 53.8, 41.5)
@@ -71,7 +71,7 @@ BRIC_CRITICAL_AVERAGE = (66.25, 56.45, 42.87)
 
 #: UBrIC critical angular velocities (x, y, z), rad/s, MPS calibration: Gabler, Crandall & Panzer
 #: 2018, Ann Biomed Eng 46:972-985, Table 4, as reproduced by public implementations
-#: (research/equations-check.md section 2). Not verified against the paper: another stored version
+#: (docs/research/equations-check.md section 2). Not verified against the paper: another stored version
 #: of one of those implementations lists (179, 208, 112) rad/s and (13.7, 10.1, 8.54) krad/s^2
 #: (docs/equations/criteria_head_neck.md). UBrIC_MPS feeds no risk function.
 UBRIC_MPS_OMEGA_CRITICAL = (211.0, 171.0, 115.0)
@@ -321,6 +321,20 @@ def hic(time, acc_resultant_g, window: float) -> HICResult:
     See Also
     --------
     hic_windows : several windows in one pass (the algorithm is described there).
+
+    Examples
+    --------
+    A 100 g, 10 ms half-sine at 10 kHz: the closed form is 0.41465 A^2.5 T = 414.65 over the
+    window [0.165 T, 0.835 T] (docs/equations/criteria_head_neck.md); sampled, the window ends
+    fall on samples:
+
+    >>> import numpy as np
+    >>> from pedsafe.criteria.head import hic
+    >>> t = np.arange(0.0, 0.03, 1e-4)
+    >>> a = np.where(t <= 0.01, 100.0 * np.sin(np.pi * t / 0.01), 0.0)
+    >>> r = hic(t, a, 0.015)
+    >>> round(r.value, 1), round(r.t1 * 1e3, 1), round(r.t2 * 1e3, 1)
+    (414.5, 1.6, 8.4)
     """
     w = _as_window(window)
     try:

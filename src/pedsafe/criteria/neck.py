@@ -64,7 +64,7 @@ class NijLimits:
 #: Seed Table 4.1 (Bollapragada 2019, "Peak Limits and Nij Intercepts"), which reproduces Eppinger
 #: et al. 2000 (NHTSA, "Supplement: Development of improved injury criteria for the assessment of
 #: advanced automotive restraint systems - II"). The 50M row equals the FMVSS 208 in-position values
-#: (6806 / 6160 N, 310 / 135 N m; peaks 4170 / 4000 N; research/equations-check.md section 3, High);
+#: (6806 / 6160 N, 310 / 135 N m; peaks 4170 / 4000 N; docs/research/equations-check.md section 3, High);
 #: the 5F and 95M rows match Eppinger's proposal. The CRABI, 3YO and 6YO rows are Eppinger's scaled
 #: values and differ from the out-of-position values FMVSS 208 finally adopted (equations-check
 #: section 3, Medium) -- use them as the seed did.
@@ -83,7 +83,7 @@ NIJ_LIMITS: Mapping[str, NijLimits] = {
 
 #: Distance from the upper-neck load cell's sensing axis to the occipital condyles, m, for the
 #: Hybrid III 50th male: My_oc = My - 0.01778 Fx (0.7 in; SAE J1733 / FMVSS 208 Nij calculation,
-#: as cited in research/equations-check.md section 3). Only the 50M offset is tabulated here; for
+#: as cited in docs/research/equations-check.md section 3). Only the 50M offset is tabulated here; for
 #: other dummies pass ``condyle_offset_m`` explicitly.
 CONDYLE_OFFSET_M: Mapping[str, float] = {"50M": 0.01778}
 
@@ -204,6 +204,17 @@ def nij(
     six-region scheme adds regions V and VI around the force axis where ``|Fz|/F_peak`` exceeds
     that sum, i.e. ``|My| < M_int |Fz| (1/F_peak - 1/F_int)``; there N = |Fz|/F_peak (Eq 4.7). Its
     continuous form is ``max(|Fz|/F_int + |My|/M_int, |Fz|/F_peak)``.
+
+    Examples
+    --------
+    Three samples (N, tension positive; N m, flexion positive), 50th-male limits of Table 4.1:
+
+    >>> from pedsafe.criteria.neck import nij
+    >>> r = nij([0.0, 1400.0, 2000.0], [0.0, 30.0, -20.0])
+    >>> round(r.ntf, 4), round(r.nte, 4)
+    (0.3025, 0.442)
+    >>> round(r.value, 4), round(2000.0 / 4170.0, 4), r.index  # the tension peak limit governs
+    (0.4796, 0.4796, 2)
     """
     lim = _limits(dummy)
     fz = _as_load(force_z, "force_z", "N")

@@ -62,7 +62,7 @@ __all__ = [
     "compare_with_regression",
 ]
 
-#: Ishigami parameters of the common benchmark (Ishigami and Homma 1990; issue #7): a = 7, b = 0.1.
+#: Ishigami parameters of the common benchmark (Ishigami and Homma 1990): a = 7, b = 0.1.
 ISHIGAMI_A = 7.0
 ISHIGAMI_B = 0.1
 #: Bootstrap resamples for the confidence intervals (SALib's default). The interval half-width
@@ -421,6 +421,20 @@ def analyze(
     Returns
     -------
     SobolResult
+
+    Examples
+    --------
+    The Ishigami function (a = 7, b = 0.1), whose indices are known in closed form, on
+    N = 256 base rows (256 (3 + 2) evaluations):
+
+    >>> import pandas as pd
+    >>> from pedsafe.sensitivity import analyze, ishigami, ishigami_indices, ishigami_problem, sample
+    >>> smp = sample(ishigami_problem(), 256, seed=0)
+    >>> smp.n_rows
+    1280
+    >>> res = analyze(smp, pd.DataFrame({"y": ishigami(smp.x)}), seed=0, num_resamples=20)
+    >>> res.table("y")["ST"].round(2).tolist(), ishigami_indices()["ST"].round(2).tolist()
+    ([0.54, 0.42, 0.24], [0.56, 0.44, 0.24])
     """
     import warnings
 

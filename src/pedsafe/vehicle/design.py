@@ -319,6 +319,12 @@ class VehicleDesign:
         >>> d = VehicleDesign.from_mapping({**baseline().to_mapping(), "bonnet_angle_deg": 12})
         >>> round(d.bonnet_angle, 6)
         0.20944
+        >>> VehicleDesign.from_json(d.to_json()) == d
+        True
+        >>> VehicleDesign.from_mapping({**baseline().to_mapping(), "bonnet_angle_deg": 80})
+        Traceback (most recent call last):
+        ...
+        pedsafe.errors.InputError: bonnet_angle_deg: got 80; allowed: 9 to 19 deg (Table 9.1 v7)
         """
         sp = design_space()
         if not isinstance(mapping, Mapping):
@@ -470,7 +476,7 @@ def baseline() -> VehicleDesign:
     No published sedan with all 21 values is in our sources (``docs/vehicle.md``), so the
     baseline is the centre of the box. Its BLE height, 749.85 mm, agrees with the median
     hood-leading-edge height of cars, about 75 cm (Monfort & Mueller, via
-    ``research/public-data.md`` §5). The same design is bundled as ``data/baseline_design.json``.
+    ``docs/research/public-data.md`` §5). The same design is bundled as ``data/baseline_design.json``.
     """
     sp = design_space()
     return VehicleDesign(sp.midpoint, "baseline (mid-point of every Table 9.1 bound)", space=sp)
