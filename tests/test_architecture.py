@@ -51,16 +51,8 @@ HEAVY = frozenset({"mujoco", "scipy", "pandas", "pyarrow", "matplotlib", "dask",
 #: Modules that may import the front door ``pedsafe`` (its names, e.g. ``from pedsafe import x``).
 FRONT_DOOR_USERS = frozenset({"pedsafe", "pedsafe.cli"})
 #: Modules that may import by name at run time (``importlib.import_module``), which this walker
-#: cannot follow: the front door's lazy attributes, the command registry, the validation modes.
-DYNAMIC_IMPORTERS = frozenset({"pedsafe", "pedsafe.cli", "pedsafe.validation.modes"})
-#: Cycles that a change in progress removes, with the reason; each must still exist (so the entry
-#: is deleted once it is gone).
-KNOWN_CYCLES: dict[frozenset[str], str] = {
-    frozenset({"pedsafe.impact.build", "pedsafe.impact.contact"}):
-        "build.py reads the C layout header from contact.c_header while contact installs the library "
-        "that build compiles; the contact split moves the layout (c_header) below both",
-}
-
+#: cannot follow: the front door's lazy attributes and the command registry.
+DYNAMIC_IMPORTERS = frozenset({"pedsafe", "pedsafe.cli"})
 
 @dataclass(frozen=True)
 class Edge:
@@ -261,12 +253,9 @@ def test_every_module_has_a_layer():
 
 
 def test_no_import_cycle():
-    cycles = {frozenset(c): c for c in _cycles(_edges())}
-    unexpected = [c for key, c in cycles.items() if key not in KNOWN_CYCLES]
-    detail = [[_where(e) for e in _edges() if e.source in c and e.target in c] for c in unexpected]
-    assert not unexpected, f"import cycles (function-level imports included): {detail}"
-    gone = [sorted(k) for k in KNOWN_CYCLES if k not in cycles]
-    assert not gone, f"these known cycles are gone: delete them from KNOWN_CYCLES: {gone}"
+    cycles = _cycles(_edges())
+    detail = [[_where(e) for e in _edges() if e.source in c and e.target in c] for c in cycles]
+    assert not cycles, f"import cycles (function-level imports included): {detail}"
 
 
 def test_no_upward_import():
@@ -287,7 +276,7 @@ def test_front_door_imported_only_by_the_cli():
 def test_function_level_imports_only_defer_something_heavy():
     bad = []
     for e in _edges():
-        if e.in_function and frozenset({e.source, e.target}) not in KNOWN_CYCLES:
+        if e.in_function:
             deferred = heavy_loaded(e.target) - heavy_loaded(e.source)
             if not deferred:
                 bad.append(f"{_where(e)} inside a function; it loads nothing heavy that {e.source} does not "
@@ -328,14 +317,14 @@ def test_layer_table_is_the_one_in_the_docs():
     assert rows == LAYERS, "docs/architecture.md and tests/test_architecture.py disagree on the layers"
 
 
-@pytest.mark.parametrize("module", ["pedsafe", *sorted(m for m in MODULES if layer_of(m)[1] == "pedsafe.cli")])
+@pytest.mark.parametrize("module", ["pedsafe", "pedsafe.cli"])
 def test_entry_points_import_nothing_heavy_but_typer(module):
-    """The front door and every command module: a stage that loads something heavy is imported
-    when its command runs, so ``pedsafe --help`` stays quick."""
     assert heavy_loaded(module) <= {"typer"}
 
 
 def test_cli_help_loads_no_stage():
+    """``pedsafe --help`` registers every command: a stage that loads something heavy is imported
+    when its command runs, not when it is registered."""
     code = ("import sys\nsys.argv = ['pedsafe', '--help']\nfrom pedsafe.cli import main\ntry:\n    main()\n"
             "except SystemExit:\n    pass\n"
             "print(','.join(m for m in ('mujoco', 'scipy', 'pandas', 'matplotlib') if m in sys.modules))")

@@ -34,6 +34,7 @@ from pathlib import Path
 import mujoco
 
 from ..errors import PedsafeError
+from .layout import c_header
 
 __all__ = ["BuildError", "CFLAGS", "cache_dir", "source_hash", "build_library", "load_library", "verified_library"]
 
@@ -62,8 +63,6 @@ def cache_dir() -> Path:
 
 
 def _header() -> str:
-    from .contact import c_header
-
     return c_header()
 
 

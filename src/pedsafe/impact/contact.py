@@ -44,6 +44,7 @@ from ..errors import InputError
 from ..vehicle.design import VehicleDesign
 from ..vehicle.profile import FILLET_RADIUS, Profile, profile
 from ..vehicle.stiffness import ContactLaw, SoftTissue
+from .build import load_library
 from .fracture import bone_actuator_ids, parse_bone_pairs, resultant_cap_controls
 from .geometry import (
     CONCAVE_BEVEL_SLOPE,
@@ -311,8 +312,6 @@ class VehicleContact:
 @contextlib.contextmanager
 def install_callback() -> Iterator[None]:
     """Install the compiled contact as ``mjcb_control``; restore the previous one on exit."""
-    from .build import load_library
-
     fn = load_library().pedsafe_contact_control
     previous = mujoco.get_mjcb_control()
     mujoco.set_mjcb_control(fn)

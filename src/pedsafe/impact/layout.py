@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InputError
+from ..vehicle import stiffness
 from ..vehicle.profile import BODY_REGION, CONTACT_REGIONS
 from .geometry import (
     CONCAVE_BEVEL_SLOPE,
@@ -203,8 +204,6 @@ def c_header() -> str:
 
 def _capsule_points() -> tuple[int, int]:
     # the quadrature of pedsafe.vehicle.stiffness.capsule_patch_area, which the C code mirrors
-    from ..vehicle import stiffness
-
     return stiffness._CAPSULE_AXIS_POINTS, stiffness._CAPSULE_PATCH_POINTS
 
 
