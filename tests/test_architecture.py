@@ -40,7 +40,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("pedsafe.loss",),
     ("pedsafe.risk",),
     ("pedsafe.criteria",),
-    ("pedsafe.signals", "pedsafe.vehicle", "pedsafe.pedestrian", "pedsafe.runresult"),
+    ("pedsafe.signals", "pedsafe.vehicle", "pedsafe.pedestrian", "pedsafe.runresult", "pedsafe.ledger"),
     ("pedsafe.metrics", "pedsafe.provenance", "pedsafe.regions", "pedsafe.storage", "pedsafe.units"),
     ("pedsafe._version", "pedsafe.errors"),
 )
@@ -299,9 +299,12 @@ def test_the_walker_sees_what_it_must():
     # relative import of a sibling package resolved to its __init__, and a submodule's parent run
     assert "pedsafe.signals" in by_source["pedsafe.impact.recording", False]
     assert {"pedsafe.risk.regions", "pedsafe.risk"} <= by_source["pedsafe.loss.montecarlo", False]
-    # `from . import ledger` reaches the submodule, not the package it is part of (already running)
-    assert "pedsafe.study.ledger" in by_source["pedsafe.study.store", False]
-    assert "pedsafe.study" not in by_source["pedsafe.study.store", False]
+    # `from .. import ledger` reaches the module pedsafe.ledger, not the front door; `from . import
+    # head` the submodule, not the package it is part of (already running)
+    assert "pedsafe.ledger" in by_source["pedsafe.study.store", False]
+    assert "pedsafe" not in by_source["pedsafe.study.store", False]
+    assert "pedsafe.criteria.head" in by_source["pedsafe.criteria.evaluate", False]
+    assert "pedsafe.criteria" not in by_source["pedsafe.criteria.evaluate", False]
     # a function-level import is seen and marked so
     assert "pedsafe.impact" in by_source["pedsafe.study.run", True]
     assert heavy_loaded("pedsafe.impact") >= {"mujoco"}

@@ -32,8 +32,8 @@ from matplotlib.patches import Polygon
 from scipy.spatial import ConvexHull
 
 from ..errors import InputError
+from ..storage import atomic_write
 from ..vehicle.profile import ROOF_HEIGHT, profile
-from .atomic import atomic_write
 from .plots import agg_figure, display_factor
 
 __all__ = [

@@ -41,7 +41,7 @@ import pyarrow.parquet as pq
 from ..errors import InputError
 from ..provenance import provenance
 from ..signals import Channel, ChannelSet
-from .atomic import atomic_write
+from ..storage import atomic_write, atomic_write_text
 from .run import simulator_settings
 
 __all__ = [
@@ -85,13 +85,9 @@ _META_KEY = b"pedsafe"
 _TRAJECTORY_POINTS = ("head", "t1", "t8", "pelvis")
 
 
-# -- atomic files --------------------------------------------------------------------------------
-def _write_text(path: Path, text: str) -> Path:
-    return atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
-
-
+# -- atomic files (pedsafe.storage) ----------------------------------------------------------------
 def _write_json(path: Path, obj) -> Path:
-    return _write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
+    return atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
 
 
 # -- channels ------------------------------------------------------------------------------------
@@ -300,7 +296,7 @@ def write_outputs(result, out_dir, assessment=None, *, plots: bool = True,
             write_animation(result, out / ANIMATION_FILE)
             files.append(ANIMATION_FILE)
     if jitter is not None:
-        _write_text(out / JITTER_FILE, jitter.csv_text())
+        atomic_write_text(out / JITTER_FILE, jitter.csv_text())
         files.append(JITTER_FILE)
     files.append(SUMMARY_FILE)
     wall = None if started is None else _time.perf_counter() - started
