@@ -39,8 +39,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import InputError
+from ..provenance import provenance
 from ..signals import Channel, ChannelSet
 from ..storage import atomic_write, atomic_write_text
+from .run import simulator_settings
 
 __all__ = [
     "CHANNELS_FILE",
@@ -217,9 +219,6 @@ def summary_dict(result, *, wall_s_total: float | None = None, files=()) -> dict
     ``files`` (names in DIR), ``provenance`` (:func:`pedsafe.provenance.provenance` with the
     scenario's time step and solver). Non-finite numbers (e.g. no head impact) are ``null``.
     """
-    from ..provenance import provenance
-    from .run import simulator_settings
-
     out = {k: _jsonable(v) for k, v in dict(result.summary).items()}
     out["status"] = str(result.status)
     out["reason"] = str(result.reason)

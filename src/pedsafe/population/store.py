@@ -45,11 +45,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import __version__, ledger
+from .. import ledger
+from .._version import __version__
 from ..errors import InputError
+from ..impact import Scenario, simulator_settings
 from ..ledger import PlanLedger, design_key
 from ..provenance import Provenance, provenance
 from ..storage import atomic_write, atomic_write_text, guard_ledger_methods
+from ..study import open_study
+from ..study.analysis import analysis_losses, exposure_weighted
+from ..study.executors import LocalExecutor
 from ..study.store import StudyLockedError
 from ..vehicle import VehicleDesign, design_space
 from .model import PopulationModel
@@ -397,8 +402,6 @@ def run_population(
 def _provenance(time_step_s: float) -> Provenance:
     """Provenance with the impact model's solver at ``time_step_s`` (not a plan key: the latest
     invocation's; summary.json has it too)."""
-    from ..impact import Scenario, simulator_settings
-
     return provenance(simulator_settings(Scenario(time_step_s=time_step_s)))
 
 
@@ -423,8 +426,6 @@ def _serial(items):
 
 
 def _pooled(items, workers):
-    from ..study.executors import LocalExecutor
-
     with LocalExecutor(workers, "processes") as ex:
         yield from ex.map_unordered(_task, items)
 
@@ -600,9 +601,6 @@ def designs_from_study(path, top: int, model: PopulationModel | None = None) -> 
         ``--from-study`` if ``path`` is not a study, is not finished, or lacks a speed of the
         model; ``--top`` if ``top`` is not 1 to the number of complete designs.
     """
-    from ..study import open_study
-    from ..study.analysis import analysis_losses, exposure_weighted
-
     root = Path(path)
     if not (root / "study.json").is_file():
         raise InputError("--from-study", str(root), "a study directory with study.json (made by `pedsafe study run`)")

@@ -54,10 +54,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__, ledger
+from .. import ledger
+from .._version import __version__
 from ..errors import InputError, StorageError
 from ..ledger import BUSY_TIMEOUT_S, LEDGER_FILE, LOCK_FILE, Ledger, LedgerLockedError
-from ..loss import DEFAULT_SAMPLES, HEAD_REGIONS, METRIC_NAMES
+from ..loss import DEFAULT_SAMPLES, HEAD_REGIONS
 from ..metrics import METRICS
 from ..provenance import Provenance, provenance
 from ..regions import REGIONS, check_region
@@ -70,6 +71,7 @@ from ..storage import (
     read_json_file,
 )
 from ..vehicle import design_space
+from .scoring import DEFAULT_SCORE_CHUNK, LOSS_COLUMNS, score_chunk, score_runs
 
 __all__ = [
     "STUDY_FORMAT",
@@ -99,11 +101,6 @@ STUDY_VERSION = 1
 CONFIG_FILE = "study.json"
 SUMMARY_FILE = "summary.json"
 RESULTS_DIR = "results"
-#: Loss columns of :func:`pedsafe.loss.estimate_batch`, in its order.
-LOSS_COLUMNS: tuple[str, ...] = tuple(c for n in METRIC_NAMES for c in (n, f"{n}_se")) + (
-    "fallback_draws",
-    "uncoded_draws",
-)
 #: Omitted-region sets the study report uses: each region alone (the §9.3 ranking) and the head
 #: regions together (the §9.4.5 scenario without head injuries).
 REPORT_OMISSIONS: tuple[tuple[str, ...], ...] = tuple((r,) for r in REGIONS) + (tuple(HEAD_REGIONS),)
@@ -643,16 +640,12 @@ class Study(Ledger):
         key = omit_key(regions)
         if self.readonly:
             return self._loss_with_omitted_in_memory(key, chunk)
-        from .run import score_runs  # run.py owns the scoring task
-
         score_runs(self, omit=key, chunk=chunk)
         return self._loss_frame(key)
 
     def _loss_with_omitted_in_memory(self, key: str, chunk: int | None):
         """Read-only study: the cached rows plus the missing ones scored here and not stored."""
         import pandas as pd
-
-        from .run import DEFAULT_SCORE_CHUNK, score_chunk
 
         cached = self._loss_frame(key)
         todo = self.unscored_runs(key)
