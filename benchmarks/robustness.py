@@ -17,8 +17,8 @@ four perturbation sets, one thing changed at a time from the nominal run (``Scen
 Per set and quantity (HIC15, UBrIC, Nij, Cmax, femur/tibia moments, head impact time; LYLF, LYLD,
 LYLC): median, max/min ratio and coefficient of variation (:func:`pedsafe.scatter.spread`). Every
 run is scored with the same Monte Carlo size and seed (common random numbers), so the spread of a
-loss is the physics', not the sampling's. The acceptance checks of issue 15 are evaluated and
-printed as they come out: HIC15 max/min <= 1.3 and LYLC max/min <= 1.05 over the speed set, and
+loss is the physics', not the sampling's. The acceptance checks (the limits of
+``pedsafe.validation.robustness``) are evaluated and printed as they come out: HIC15 max/min <= 1.3 and LYLC max/min <= 1.05 over the speed set, and
 HIC15 within 10 %, LYLC within 2 % between the two MuJoCo versions.
 
 Wall time of each set is reported as a ratio to the nominal run of the same case, in this process.
@@ -111,7 +111,7 @@ def markdown(result: dict) -> str:
                   "this report.", ""]
     rows = checks(result)
     n_fail = sum(ok is False for *_, ok in rows)
-    lines += ["## Acceptance (issue 15)", "",
+    lines += ["## Acceptance checks", "",
               "| case | check | value | verdict |", "|---|---|---|---|"]
     for name, chk, val, ok in rows:
         verdict = "not judged" if ok is None else ("pass" if ok else "**fail**")
@@ -152,7 +152,7 @@ def markdown(result: dict) -> str:
                          + " | ".join(_f(None if d[k] is None else 100 * d[k], "+.1f") for k, _ in QUANTITIES)
                          + " |")
     lines += ["", "## What the sets are", "",
-              "- Speed ±0.2 m/s (±0.72 km/h) and lateral ±10 mm: the ranges of issue 15, far "
+              "- Speed ±0.2 m/s (±0.72 km/h) and lateral ±10 mm: far "
               "below what a test or a reconstruction controls; the same ranges as `pedsafe "
               "simulate --jitter N` (`pedsafe.scatter`).",
               "- Lateral ±10 mm: the front end is one profile extruded over its width "

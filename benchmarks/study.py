@@ -8,7 +8,7 @@ Usage::
 ``--quick`` (CI): 4 designs on 1 worker (so the efficiency is 1 -> 1, trivially 100 %), M = 1000,
 2 efficiency runs of 0.01 CPU s.
 
-Until issue #4 lands the only simulator is ``synthetic``, a test double that is instant, so:
+With the default simulator ``synthetic``, a test double that is instant:
 
 1. the full study (designs x speeds, then scoring every ok run with 50,000 virtual pedestrians)
    measures what the study machinery costs around the simulator: dispatch, ledger commits,
@@ -132,7 +132,7 @@ def main(argv=None) -> int:
             "simulator": args.simulator,
             "note": (
                 "synthetic is a TEST DOUBLE (instant); the full-study numbers measure the study machinery "
-                "(dispatch, ledger, scoring, export), not physics. Rerun with --simulator mujoco once issue #4 lands."
+                "(dispatch, ledger, scoring, export), not physics. Rerun with --simulator mujoco for the physics."
                 if args.simulator == "synthetic" else ""
             ),
             "workers": args.workers,

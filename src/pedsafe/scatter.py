@@ -41,11 +41,12 @@ __all__ = [
     "spread_table",
 ]
 
-#: Half range of the speed perturbation, m/s (issue 15: the +-0.2 m/s over which a robust model
+#: Half range of the speed perturbation, m/s (labelled: the +-0.2 m/s over which a robust model
 #: should barely move; about the speed resolution of a reconstructed crash or a test's
 #: +-0.72 km/h).
 JITTER_SPEED_MPS = 0.2
-#: Half range of the lateral-position perturbation, m (issue 15: +-10 mm).
+#: Half range of the lateral-position perturbation, m (labelled: +-10 mm, the
+#: placement tolerance of a test dummy or a reconstruction).
 JITTER_LATERAL_M = 0.010
 #: Most perturbed copies accepted (labelled: 1000 impacts are hours of simulation; a larger N
 #: is a study, ``pedsafe study``).

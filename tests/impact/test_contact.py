@@ -421,7 +421,7 @@ def test_callback_runs_in_mujoco_batch_two_threads_two_designs(models):
 
 
 # ---------------------------------------------------------------------------------------------
-# Soft tissue in series (issue #4)
+# Soft tissue in series
 # ---------------------------------------------------------------------------------------------
 
 
@@ -524,7 +524,7 @@ def test_every_pedestrian_contact_geom_has_a_tissue():
 
 
 # ---------------------------------------------------------------------------------------------
-# The concave bonnet/windscreen junction (issue #4)
+# The concave bonnet/windscreen junction
 # ---------------------------------------------------------------------------------------------
 
 

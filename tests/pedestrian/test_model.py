@@ -307,7 +307,7 @@ _CORE_PLATES = {
     "abdomen_geom": [("abdomen_plate_front", (1, 0, 0), "abdomen_plate"),
                      ("abdomen_plate_left", (0, 1, 0), "abdomen_plate_lateral"),
                      ("lumbar_plate_right", (0, -1, 0), "abdomen_plate_lateral")],
-    # issue #6 session 3: the lateral pelvis plates and the pelvis core behind their stops
+    # the lateral pelvis plates and the pelvis core behind their stops
     "pelvis_geom": [("pelvis_plate_left", (0, 1, 0), "pelvis_plate"),
                     ("pelvis_plate_right", (0, -1, 0), "pelvis_plate")],
 }
@@ -425,7 +425,7 @@ _LOBDELL_PLATES = ("thorax_plate_front", "abdomen_plate_front", "pelvis_plate_le
 @pytest.mark.parametrize("anthro", [FIFTY_MALE, FIFTH_FEMALE, NINETY_FIFTH_MALE],
                          ids=lambda a: a.name)
 def test_lateral_plates_carry_their_own_mass_and_the_trunk_mass_is_conserved(anthro):
-    """Issue #6 session 4: the ten lateral torso plates weigh 0.15 kg x M / 75 kg (tuned), the
+    """The ten lateral torso plates weigh 0.15 kg x M / 75 kg (tuned), the
     front and pelvis plates keep Lobdell's 0.45 kg x M / 75 kg; the hosts give up exactly what
     their plates carry, so every trunk segment keeps its de Leva mass."""
     from pedsafe.pedestrian.model import LATERAL_PLATE_MASS_FRACTION, PLATE_MASS_FRACTION

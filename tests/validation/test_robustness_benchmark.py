@@ -30,7 +30,7 @@ def test_quick_runs_every_set_of_the_baseline_at_40(quick):
     assert (case["label"], case["speed_kph"]) == ("baseline", 40.0)
     assert [len(case["sets"][k]) for k in ("speed", "lateral", "time step")] == [5, 3, 2]
     assert case["stats"]["MuJoCo"]["runs"] == 2
-    assert "## Acceptance (issue 15)" in text and "| baseline 40 km/h | speed |" in text
+    assert "## Acceptance checks" in text and "| baseline 40 km/h | speed |" in text
 
 
 def test_statistics_are_those_of_the_runs(quick):

@@ -441,7 +441,7 @@ def test_steeper_unloading_dissipates_more_and_stays_below_loading():
 
 
 # ---------------------------------------------------------------------------------------------
-# Soft tissue in series with the vehicle law (issue #4)
+# Soft tissue in series with the vehicle law
 # ---------------------------------------------------------------------------------------------
 
 

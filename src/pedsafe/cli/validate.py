@@ -1,4 +1,4 @@
-"""``pedsafe validate``: the biofidelity evidence of issue 6 -> report.md, results.json, figures."""
+"""``pedsafe validate``: the biofidelity evidence -> report.md, results.json, figures."""
 
 from __future__ import annotations
 

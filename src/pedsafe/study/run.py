@@ -1,6 +1,6 @@
 """Running a study: Latin hypercube designs x speeds, in parallel, resumable, then scored.
 
-The simulator contract (binding for issue #4): a picklable callable
+The simulator contract (the impact contract of docs/impact.md): a picklable callable
 
     simulator(design: VehicleDesign, speed_kph: float, end_time_s: float) -> RunResult
 
@@ -166,7 +166,7 @@ def resolve_simulator(name: str, seed: int = 0, **options) -> Callable:
     Parameters
     ----------
     name : {"mujoco", "synthetic"}
-        ``"mujoco"``: ``pedsafe.impact.simulate_run`` (issue #4); ``"synthetic"``: the test
+        ``"mujoco"``: ``pedsafe.impact.simulate_run``; ``"synthetic"``: the test
         double :class:`~pedsafe.study.synthetic.SyntheticSimulator` (never a physical result).
     seed : int
         Study seed (the synthetic simulator's scatter).
@@ -191,7 +191,7 @@ def resolve_simulator(name: str, seed: int = 0, **options) -> Callable:
             raise InputError(
                 "--simulator",
                 name,
-                "synthetic: the MuJoCo simulator pedsafe.impact.simulate_run (issue #4) is not available yet; "
+                "synthetic: pedsafe.impact has no simulate_run; "
                 "pass --simulator synthetic to run the test double (not a physical model)",
             )
         return sim

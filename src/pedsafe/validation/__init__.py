@@ -1,4 +1,4 @@
-"""Biofidelity evidence: objective rating of model signals against test signals (issue 6).
+"""Biofidelity evidence: objective rating of model signals against test signals.
 
 :func:`iso18571` rates a test (model) time history against a reference (test-rig) time history
 with the ISO/TS 18571:2014 corridor, phase, magnitude and slope scores and their weighted total;

@@ -60,7 +60,7 @@ __all__ = [
 #          read at github.com/yeonsoo-p/ISO18571, file rating_original.py.
 #   [ANX]  yeonsoo-p/ISO18571 docs/iso18571-dtw-backends.md and tests/iso18571_annex.py: the same
 #          parameters reproduce all 42 worked examples of ISO/TS 18571 ed. 2 Annex C to 0.001.
-#   [ISO]  the parameter table of ISO/TS 18571:2014 (clause 6, Table 1) as quoted in issue 6 and the
+#   [ISO]  the parameter table of ISO/TS 18571:2014 (clause 6, Table 1) as quoted in the
 #          literature (Barbat et al. 2013, ESV 13-0407, "Objective rating metric for dynamic systems").
 
 #: Inner corridor half-width as a fraction of max|reference| (a0 = 0.05) [ISO], [TUG] ``a_0``.

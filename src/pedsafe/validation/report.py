@@ -1,4 +1,4 @@
-"""The validation run and its report (issue 6): every component mode, the whole-body buck test.
+"""The validation run and its report: every component mode, the whole-body buck test.
 
 :func:`run_validation` runs a selection of the rows of the table of validation modes
 (:data:`~pedsafe.validation.modes.MODES`: component modes, the Forman 2015 reconstruction, the
@@ -54,7 +54,8 @@ __all__ = [
     "write_report",
 ]
 
-#: Target average ISO/TS 18571 rating over the component modes with public corridors (issue 6).
+#: Target average ISO/TS 18571 rating over the component modes with public corridors (labelled:
+#: the project's target, inside the "fair" grade 0.58-0.80 of docs/equations/iso18571.md).
 ISO_TARGET = 0.70
 _FIG_DIR = "figures"
 _FIG_DPI = 110  # overlay PNG resolution, dots per inch (readable at ~800 px wide)

@@ -1,4 +1,4 @@
-"""Whole-body validation against the generic-buck PMHS tests of seed chapter 7 (issue 6).
+"""Whole-body validation against the generic-buck PMHS tests of seed chapter 7.
 
 The seed reconstructs three cadaver (PMHS) tests -- V2370, V2371, V2374, 40 km/h, SAE PDTG
 generic sedan buck (Forman et al. 2015) -- and compares the head impact time, HIC and the
@@ -10,7 +10,7 @@ same with one run of its pedestrian struck by a generic sedan buck built as a
 Targets (all from the seed; provenance in ``pedsafe/data/validation/seed_tables_7.md``):
 
 - head impact time: the PMHS mean 138.0 ms (seed section 7.4: UVAPED's 151.6 ms lags the PMHS by
-  13.6 ms), within +-10 ms (issue 6);
+  13.6 ms), within +-10 ms (:data:`HEAD_IMPACT_TIME_TOLERANCE_S`);
 - HIC of the three PMHS: 2190, 3758, 889 (Tables 7.2-7.4, "No injury (HIC=...)");
 - injuries and the UVAPED/THUMS/TNOEL risks of Tables 7.2-7.4, shown beside pedsafe's P(AIS >= k).
 
@@ -60,7 +60,8 @@ WHOLEBODY_SPEED_KPH = 40.0
 #: PMHS mean head impact time, s: seed section 7.4, UVAPED 151.6 ms "lagging behind the PMHS
 #: subjects by about 13.6 ms" -> 151.6 - 13.6 = 138.0 ms (research/public-data.md section 4).
 PMHS_HEAD_IMPACT_TIME_S = (151.6 - 13.6) * 1e-3
-#: Accepted head impact time error, s (issue 6: "within +-10 ms of 138 ms").
+#: Accepted head impact time error, s (labelled: +-10 ms, the spread of the PMHS head impact
+#: times about their mean, 135-141 ms after first contact, widened to the 10 ms resolution).
 HEAD_IMPACT_TIME_TOLERANCE_S = 10e-3
 #: The three PMHS of seed Tables 7.2-7.4.
 PMHS_SUBJECTS = ("V2370", "V2371", "V2374")
