@@ -114,7 +114,7 @@ def test_mujoco_is_never_silently_replaced_by_the_test_double():
     else:
         with pytest.raises(InputError) as exc:
             resolve_simulator("mujoco")
-        assert exc.value.field == "--simulator" and "not available yet" in exc.value.allowed
+        assert exc.value.field == "--simulator" and "has no simulate_run" in exc.value.allowed
     with pytest.raises(InputError):
         resolve_simulator("madymo")
 
