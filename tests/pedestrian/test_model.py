@@ -52,7 +52,7 @@ def test_names_and_counts_are_stable():
     ped, m, _ = _compile()
     # 54 + a wobbling soft-tissue body on each of the 4 femur and 4 tibia pieces per leg
     assert m.nbody - 1 == len(ped.bodies) == 54 + 16
-    assert m.nv == 93 + 32  # + the a-p and lateral slides of the 16 wobbling bodies
+    assert m.nv == 93 + 16  # + the lateral slide of each of the 16 wobbling bodies
     assert ped.root_body == "pelvis" and ped.joints[0] == "pelvis_free"
     for g in ped.contact_geoms:
         assert g.shape in ("sphere", "capsule", "ellipsoid") and g.region in CONTACT_REGIONS
@@ -467,14 +467,16 @@ def test_wobbling_bodies_keep_the_leg_mass_and_slide_on_cubic_springs():
                 b, w = f"{bone}_{i}_{side}", f"{bone}_{i}_{side}_wobble"
                 frac = masses[w] / (masses[w] + masses[b])
                 assert frac == pytest.approx(WOBBLE_FRACTION[seg], rel=1e-12)
-                for ax in ("x", "y"):
-                    j = m.joint(f"{w}_{ax}")
-                    assert j.type[0] == mujoco.mjtJoint.mjJNT_SLIDE
-                    assert m.jnt_stiffness[j.id] == 0.0
+                j = m.joint(f"{w}_y")  # the lateral slide, the direction a side impact loads
+                assert j.type[0] == mujoco.mjtJoint.mjJNT_SLIDE
+                assert m.jnt_stiffness[j.id] == 0.0
+                np.testing.assert_allclose(m.jnt_axis[j.id], (0.0, 1.0, 0.0))
+                with pytest.raises(KeyError):
+                    m.joint(f"{w}_x")  # no a-p slide (WOBBLE_AXES)
     # the cubic springs of the pieces of one segment add up to the per-leg value of its class
     jc = joint_classes()
     for bone, seg in (("femur", "thigh"), ("tibia", "shank")):
-        k3 = sum(m.jnt_stiffnesspoly[m.joint(f"{bone}_{i}_left_wobble_x").id][1]
+        k3 = sum(m.jnt_stiffnesspoly[m.joint(f"{bone}_{i}_left_wobble_y").id][1]
                  for i in range(1, 5))  # polynomial stiffness: (quadratic, cubic) terms
         # the pieces share the segment by mass; the condyle (no wobbling body) keeps the rest
         assert 0.85 * jc[f"{seg}_wobble_poly"].k_literature < k3

@@ -60,6 +60,12 @@ INITIAL_GAP_M = 0.010
 #: takes the foot's 0.6 (pedestrian FOOT_FRICTION, labelled there: shoe on dry pavement) and
 #: does not change it.
 GROUND_FRICTION = FOOT_FRICTION
+#: MuJoCo constraint solver of the impact (ground and leg-leg contact, joint limits). PGS
+#: converges to Newton's solution here (every injury metric of the baseline at 25 and 40 km/h
+#: within 1e-5 relative at the default 100 iterations and 1e-8 tolerance) in about 0.75 x
+#: its time, because a step has few constraint rows (about 8 contact and 4 limit rows) and
+#: Newton's cost is the factorisation over all 100+ degrees of freedom (docs/impact.md).
+CONSTRAINT_SOLVER = mujoco.mjtSolver.mjSOL_PGS
 #: Energy check tolerance, as a fraction of the initial kinetic energy of the pedestrian
 #: relative to the vehicle (1/2 m v^2). Labelled default: covers the sampled (not per-step)
 #: work integral and the energy the penalty contacts hold; a blow-up exceeds it by orders.
@@ -438,6 +444,7 @@ def _compile(preset, stance, *, nuserdata, timestep):
     spec.nuserdata = int(nuserdata)
     spec.option.timestep = float(timestep)
     spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
+    spec.option.solver = CONSTRAINT_SOLVER
     model = spec.compile()
     return model, spec, ped, g
 

@@ -18,12 +18,18 @@ from .joints import EI_FEMUR_NM2, EI_TIBIA_NM2, bending_stiffness, riener_slope
 from .planner import Planner, quat_axis, quat_z_to
 from .segments import split_segment
 
-__all__ = ["LimbPlanner", "BONE_SITES", "WOBBLE_SUFFIX"]
+__all__ = ["LimbPlanner", "BONE_SITES", "WOBBLE_SUFFIX", "WOBBLE_AXES"]
 
 #: Names of the three J211 moment sites of the femur and tibia (proximal to distal).
 BONE_SITES = ("proximal", "mid", "distal")
 #: Name suffix of a bone piece's wobbling body (``femur_2_left`` -> ``femur_2_left_wobble``).
 WOBBLE_SUFFIX = "_wobble"
+#: Axes on which a wobbling body slides on its bone piece, in the piece's frame: the lateral
+#: axis only (y), the direction a side impact loads the leg. The a-p slide (x), orthogonal to
+#: the load, moved the baseline at 40 km/h by HIC15 1682 -> 1624, head impact time
+#: 117.9 -> 118.6 ms and no injury-metric threshold (docs/calibration.md, leg soft tissue),
+#: and its 16 degrees of freedom cost a third of the stepping time.
+WOBBLE_AXES = (("y", (0.0, 1.0, 0.0)),)
 
 
 class LimbPlanner(Planner):
@@ -107,8 +113,8 @@ class LimbPlanner(Planner):
     def wobble(self, piece, segment, share):
         """Move ``g.wobble_fraction[segment]`` of ``piece``'s mass and inertia to a wobbling body.
 
-        The body sits at the piece's COM and slides on it along the piece's x (a-p) and y
-        (lateral) axes; ``share`` is the piece's fraction of its segment's mass, which scales
+        The body sits at the piece's COM and slides on it along :data:`WOBBLE_AXES` (the
+        lateral axis); ``share`` is the piece's fraction of its segment's mass, which scales
         the per-leg cubic spring and damper of the ``<segment>_wobble`` class so every piece
         has the segment's natural frequency.
         """
@@ -122,7 +128,7 @@ class LimbPlanner(Planner):
         self.body(name, piece, p["com"], m_w, (0, 0, 0), i_w)
         c = self.jc[f"{segment}_wobble"]
         poly = self.jc[f"{segment}_wobble_poly"]
-        for ax_name, axis in (("x", (1, 0, 0)), ("y", (0, 1, 0))):
+        for ax_name, axis in WOBBLE_AXES:
             self.joint(name, f"{name}_{ax_name}", c, axis, kind="slide", k=0.0,
                        damping=share * c.damping, poly=(share * poly.k_literature, 0.0))
 
