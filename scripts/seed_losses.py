@@ -87,7 +87,7 @@ class Variant:
 
 VARIANTS = (
     Variant("seed (default)", "seed", "seed", True),
-    Variant("table_f1 (previous default)", "table_f1", "table_f1", False),
+    Variant("table_f1 (Table F.1 reading)", "table_f1", "table_f1", False),
     Variant("AIS5+ curves only", "seed", "table_f1", False),
     Variant("NISS from the drawn code only", "table_f1", "seed", False),
     Variant("AIS5+ curves + NISS from the code", "seed", "seed", False),
