@@ -30,8 +30,8 @@ QUICK = {"mb": 25.0}
 _MEASURE = r"""
 import json, sys
 import psutil
-from pedsafe.cli import _register_all, app
-_register_all()
+from pedsafe.cli import register_commands, app
+register_commands()
 import pedsafe.criteria, pedsafe.signals.readers, pedsafe.metrics  # the command's own imports
 base = psutil.Process().memory_info().rss
 sys.argv = ["pedsafe", "criteria", sys.argv[1], "--json"]

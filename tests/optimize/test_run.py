@@ -187,9 +187,9 @@ def test_resume_with_another_plan_is_a_named_error(tmp_path):
 
 
 def test_cli(tmp_path):
-    from pedsafe.cli import _register_all, app
+    from pedsafe.cli import app, register_commands
 
-    _register_all()
+    register_commands()
     runner = CliRunner()
     res = runner.invoke(app, ["optimize", str(tmp_path / "c"), "--objective", "LYLF", "--simulator", "synthetic",
                               "--evaluations", "30", "--samples", "1000", "--rescore-samples", "2000", "--workers", "0",

@@ -20,12 +20,17 @@ _COMMAND_MODULES = ("criteria", "risk", "loss", "score", "study", "simulate", "o
                     "validate")
 
 
-def _register_all() -> None:
+def register_commands() -> None:
+    """Register every ``pedsafe`` command on :data:`app` (imports each command module).
+
+    ``main`` does this before it runs; call it to drive ``app`` in-process (e.g. with
+    ``typer.testing.CliRunner``) with the full command set.
+    """
     for name in _COMMAND_MODULES:
         importlib.import_module(f"{__name__}.{name}").register(app)
 
 
 def main() -> None:
     """Console-script entry point."""
-    _register_all()
+    register_commands()
     app()

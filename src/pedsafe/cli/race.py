@@ -47,8 +47,8 @@ PLAN = ("--designs", "250", "--max-runs", "2", "--speeds", "40", "--simulator", 
 
 _LAUNCH = (
     "import sys, time\n"
-    "from pedsafe.cli import _register_all, app\n"
-    "_register_all()\n"
+    "from pedsafe.cli import register_commands, app\n"
+    "register_commands()\n"
     "import pedsafe.study.run, pedsafe.study.synthetic, pedsafe.loss, scipy.stats.qmc  # imported before the start\n"
     "try:\n"
     "    import pedsafe.impact.scenario\n"
