@@ -26,26 +26,17 @@ SIDES = ("left", "right")
 
 @dataclass(frozen=True)
 class MetricSpec:
-    """Definition of one injury metric.
+    """Definition of one injury metric."""
 
-    Attributes
-    ----------
-    name : str
-        Stable identifier.
-    unit : str
-        SI unit of the value ("1" for dimensionless).
-    description : str
-        What it is and where it is measured.
-    nonnegative : bool
-        True when a negative value is physically impossible (peak magnitudes, HIC, ...).
-    sided : bool
-        True when the metric is also reported per body side (``_left`` / ``_right``).
-    """
-
+    #: Stable identifier.
     name: str
+    #: SI unit of the value ("1" for dimensionless).
     unit: str
+    #: What it is and where it is measured.
     description: str
+    #: True when a negative value is physically impossible (peak magnitudes, HIC, ...).
     nonnegative: bool = True
+    #: True when the metric is also reported per body side (``_left`` / ``_right``).
     sided: bool = False
 
 

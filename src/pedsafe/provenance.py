@@ -38,25 +38,19 @@ GIT_TIMEOUT_S = 5.0
 
 @dataclass(frozen=True)
 class SolverSettings:
-    """Numerical settings of a MuJoCo model (``mjModel.opt``).
+    """Numerical settings of a MuJoCo model (``mjModel.opt``)."""
 
-    Attributes
-    ----------
-    time_step_s : float
-        Integration step, s.
-    integrator, solver, cone : str
-        ``mjtIntegrator`` / ``mjtSolver`` / ``mjtCone`` names (e.g. ``"mjINT_EULER"``).
-    iterations : int
-        Constraint solver iteration limit.
-    tolerance : float
-        Constraint solver tolerance (dimensionless).
-    """
-
+    #: Integration step, s.
     time_step_s: float
+    #: ``mjtIntegrator`` name (e.g. ``"mjINT_EULER"``).
     integrator: str
+    #: ``mjtSolver`` name (e.g. ``"mjSOL_NEWTON"``).
     solver: str
+    #: Constraint solver iteration limit.
     iterations: int
+    #: Constraint solver tolerance (dimensionless).
     tolerance: float
+    #: ``mjtCone`` name (e.g. ``"mjCONE_PYRAMIDAL"``).
     cone: str
 
     @classmethod
@@ -77,33 +71,25 @@ class SolverSettings:
 
 @dataclass(frozen=True)
 class Provenance:
-    """The software and numerical settings behind a result.
+    """The software and numerical settings behind a result."""
 
-    Attributes
-    ----------
-    pedsafe_version : str
-        ``pedsafe.__version__``.
-    git_commit : str
-        Commit of the pedsafe checkout the code was imported from; ``""`` when unknown (not a
-        git checkout, or git is not installed).
-    git_dirty : bool or None
-        True when tracked files differ from that commit (the numbers are not reproducible from
-        the commit alone); None when the commit is unknown.
-    python_version, mujoco_version, numpy_version : str
-        Versions in use (``""`` for a library that is not installed).
-    platform : str
-        ``platform.platform()`` (operating system and machine).
-    solver : SolverSettings or None
-        Time step and solver of the simulation, when one ran.
-    """
-
+    #: ``pedsafe.__version__``.
     pedsafe_version: str
+    #: Commit of the pedsafe checkout the code was imported from; ``""`` when unknown (not a git
+    #: checkout, or git is not installed).
     git_commit: str
+    #: True when tracked files differ from that commit (the numbers are not
+    #: reproducible from the commit alone); None when the commit is unknown.
     git_dirty: bool | None
+    #: Python version in use.
     python_version: str
+    #: MuJoCo version in use (``""`` when it is not installed).
     mujoco_version: str
+    #: NumPy version in use (``""`` when it is not installed).
     numpy_version: str
+    #: ``platform.platform()`` (operating system and machine).
     platform: str
+    #: Time step and solver of the simulation, when one ran.
     solver: SolverSettings | None = None
 
     def with_solver(self, solver: SolverSettings | None) -> Provenance:

@@ -67,20 +67,13 @@ _N_PER_KN = 1e3
 
 @dataclass(frozen=True)
 class AnkleLoad:
-    """One instant of ankle loading.
+    """One instant of ankle loading."""
 
-    Attributes
-    ----------
-    angle : float
-        |xversion angle|, rad.
-    force : float
-        Axial compressive force, N (``max(-F, 0)``, tension-positive F).
-    time : float
-        Time of the instant, s (the sample index when no time base was given).
-    """
-
+    #: |xversion angle|, rad.
     angle: float
+    #: Axial compressive force, N (``max(-F, 0)``, tension-positive F).
     force: float
+    #: Time of the instant, s (the sample index when no time base was given).
     time: float
 
 

@@ -49,17 +49,11 @@ HEAD_CONTACT_THRESHOLD_N = 100.0
 
 @dataclass(frozen=True)
 class HeadImpact:
-    """First head contact.
+    """First head contact."""
 
-    Attributes
-    ----------
-    time : float
-        Head impact time, s.
-    speed : float
-        Head speed relative to the vehicle at that time, m/s.
-    """
-
+    #: Head impact time, s.
     time: float
+    #: Head speed relative to the vehicle at that time, m/s.
     speed: float
 
 

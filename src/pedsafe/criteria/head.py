@@ -99,26 +99,19 @@ _HIC_EXPONENT = 2.5
 
 @dataclass(frozen=True)
 class HICResult:
-    """Head Injury Criterion and its time window.
+    """Head Injury Criterion and its time window."""
 
-    Attributes
-    ----------
-    value : float
-        HIC, g^2.5 s (resultant acceleration in g, time in s).
-    t1, t2 : float
-        Start and end of the maximising window, s (sample times). When no window has a positive
-        mean acceleration (``value == 0``), ``t1 == t2 ==`` the first sample time.
-    window : float
-        The maximum window length asked for, s (0.015 for HIC15).
-    record_shorter_than_window : bool
-        True when the record (last minus first sample time) is shorter than ``window``; HIC is
-        then the maximum over the windows that exist, all shorter than ``window``.
-    """
-
+    #: HIC, g^2.5 s (resultant acceleration in g, time in s).
     value: float
+    #: Start of the maximising window, s (a sample time). When no window has a positive mean
+    #: acceleration (``value == 0``), ``t1 == t2 ==`` the first sample time.
     t1: float
+    #: End of the maximising window, s (a sample time; equal to ``t1`` when ``value == 0``).
     t2: float
+    #: The maximum window length asked for, s (0.015 for HIC15).
     window: float
+    #: True when the record (last minus first sample time) is shorter than ``window``; HIC is then
+    #: the maximum over the windows that exist, all shorter than ``window``.
     record_shorter_than_window: bool = False
 
     @property

@@ -38,26 +38,21 @@ NECK_CFC = 600
 
 @dataclass(frozen=True)
 class NijLimits:
-    """Nij critical intercepts and axial peak limits of one dummy size.
+    """Nij critical intercepts and axial peak limits of one dummy size."""
 
-    Attributes
-    ----------
-    dummy : str
-        Dummy size label.
-    tension_intercept, compression_intercept : float
-        Axial force intercepts F_int, N.
-    flexion_intercept, extension_intercept : float
-        Moment intercepts M_int, N m.
-    tension_peak, compression_peak : float
-        Axial force peak limits F_peak, N (used by the six-region scheme, seed Eq 4.7).
-    """
-
+    #: Dummy size label.
     dummy: str
+    #: Tension force intercept F_int, N.
     tension_intercept: float
+    #: Compression force intercept F_int, N.
     compression_intercept: float
+    #: Flexion moment intercept M_int, N m.
     flexion_intercept: float
+    #: Extension moment intercept M_int, N m.
     extension_intercept: float
+    #: Tension peak limit F_peak, N (used by the six-region scheme, seed Eq 4.7).
     tension_peak: float
+    #: Compression peak limit F_peak, N (used by the six-region scheme, seed Eq 4.7).
     compression_peak: float
 
 
@@ -90,30 +85,26 @@ CONDYLE_OFFSET_M: Mapping[str, float] = {"50M": 0.01778}
 
 @dataclass(frozen=True)
 class NijResult:
-    """Nij over a record.
+    """Nij over a record."""
 
-    Attributes
-    ----------
-    value : float
-        Six-region Nij (seed Eq 4.6/4.7): max over time of
-        ``max(|F|/F_int + |M|/M_int, |F|/F_peak)``; the stable metric ``Nij``.
-    standard : float
-        Standard Nij (Eppinger 2000): max(NTF, NTE, NCF, NCE).
-    ntf, nte, ncf, nce : float
-        Max over time of ``|F|/F_int + |M|/M_int`` within each load quadrant (0 if never entered).
-    index : int
-        Sample index at which ``value`` occurs.
-    dummy : str
-        Dummy size whose limits were used.
-    """
-
+    #: Six-region Nij (seed Eq 4.6/4.7): max over time of ``max(|F|/F_int + |M|/M_int,
+    #: |F|/F_peak)``; the stable metric ``Nij``.
     value: float
+    #: Standard Nij (Eppinger 2000): max(NTF, NTE, NCF, NCE).
     standard: float
+    #: Max over time of ``|F|/F_int + |M|/M_int`` in the tension-flexion quadrant (0 if never
+    #: entered); likewise ``nte`` (tension-extension), ``ncf`` (compression-flexion) and ``nce``
+    #: (compression-extension).
     ntf: float
+    #: Tension-extension quadrant, as ``ntf``.
     nte: float
+    #: Compression-flexion quadrant, as ``ntf``.
     ncf: float
+    #: Compression-extension quadrant, as ``ntf``.
     nce: float
+    #: Sample index at which ``value`` occurs.
     index: int
+    #: Dummy size whose limits were used.
     dummy: str
 
 

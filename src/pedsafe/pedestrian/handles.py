@@ -53,44 +53,31 @@ class SensorSpec:
 
 @dataclass(frozen=True)
 class PedestrianModel:
-    """Handles of a built pedestrian.
+    """Handles of a built pedestrian."""
 
-    Attributes
-    ----------
-    anthropometry : Anthropometry
-    stance : Stance
-    root_body : str
-        Name of the free-floating root (``"pelvis"``).
-    bodies : tuple of str
-        All body names, in build order.
-    joints : tuple of str
-        All joint names (the root free joint first).
-    contact_geoms : tuple of ContactGeom
-        Vehicle-contact geoms (feet excluded).
-    ground_geoms : tuple of str
-        Geoms meant to touch the ground (the foot boxes; contype = conaffinity = 1).
-    sensors : tuple of SensorSpec
-    sensor_channels : Mapping[str, tuple of str]
-        Sensor name -> channel per component (the impact stage's channel contract).
-    distance_channels : Mapping[str, tuple of str]
-        Breadth/depth channel -> the two ``framepos`` sensors whose distance it is.
-    trajectory_sensors : Mapping[str, str]
-        ``head``, ``t1``, ``t8``, ``pelvis`` -> world-frame ``framepos`` sensor.
-    segment_masses : Mapping[str, float]
-        Body name -> mass [kg].
-    """
-
+    #: Stature, mass and sex the model was built for.
     anthropometry: Anthropometry
+    #: Posture the model was built in.
     stance: Stance
+    #: Name of the free-floating root (``"pelvis"``).
     root_body: str
+    #: All body names, in build order.
     bodies: tuple[str, ...]
+    #: All joint names (the root free joint first).
     joints: tuple[str, ...]
+    #: Vehicle-contact geoms (feet excluded).
     contact_geoms: tuple[ContactGeom, ...]
+    #: Geoms meant to touch the ground (the foot boxes; contype = conaffinity = 1).
     ground_geoms: tuple[str, ...]
+    #: Every sensor of the model.
     sensors: tuple[SensorSpec, ...]
+    #: Sensor name -> channel per component (the impact stage's channel contract).
     sensor_channels: Mapping[str, tuple[str, ...]]
+    #: Breadth/depth channel -> the two ``framepos`` sensors whose distance it is.
     distance_channels: Mapping[str, tuple[str, str]]
+    #: ``head``, ``t1``, ``t8``, ``pelvis`` -> world-frame ``framepos`` sensor.
     trajectory_sensors: Mapping[str, str]
+    #: Body name -> mass [kg].
     segment_masses: Mapping[str, float]
     notes: tuple[str, ...] = field(default=())
 

@@ -8,23 +8,8 @@
 Sources and decisions: ``docs/population.md``.
 """
 
+from . import run
 from .model import SCENARIO_COLUMNS, PopulationModel
-from .run import (
-    DEFAULT_LOSS_SAMPLES,
-    LOSS_NAMES,
-    PopulationLoss,
-    combined_se,
-    population_loss,
-    rank_designs,
-)
+from .run import *  # noqa: F403
 
-__all__ = [
-    "PopulationModel",
-    "SCENARIO_COLUMNS",
-    "PopulationLoss",
-    "population_loss",
-    "rank_designs",
-    "combined_se",
-    "LOSS_NAMES",
-    "DEFAULT_LOSS_SAMPLES",
-]
+__all__ = ["PopulationModel", "SCENARIO_COLUMNS", *run.__all__]

@@ -8,49 +8,20 @@
 - :data:`READINGS`, :func:`region_specs` -- the seed's chapter-9 reading (default) and Table F.1's
 """
 
-from .catalogue import AS_PRINTED_ONLY, catalogue
-from .evaluate import CROSSING_RULES, RegionRisks, evaluate, evaluate_many
-from .functions import (
-    GumbelRisk,
-    LogisticRisk,
-    LognormalRisk,
-    NormalRisk,
-    RiskFunction,
-    WeibullRisk,
-)
-from .regions import (
-    DEFAULT_READING,
-    NO_RISK_FUNCTION,
-    READINGS,
-    REGION_SPECS,
-    SUBSTITUTE_FUNCTIONS,
-    RegionSpec,
-    no_risk_function,
-    region_specs,
-)
-from .subject import DEFAULT_SUBJECT, Subject
+from . import catalogue as _catalogue
+from . import evaluate as _evaluate
+from . import functions, regions, subject
+from .catalogue import *  # noqa: F403
+from .evaluate import *  # noqa: F403
+from .functions import *  # noqa: F403
+from .regions import *  # noqa: F403
+from .subject import *  # noqa: F403
 
+#: The public names of the submodules.
 __all__ = [
-    "Subject",
-    "DEFAULT_SUBJECT",
-    "evaluate",
-    "evaluate_many",
-    "RegionRisks",
-    "CROSSING_RULES",
-    "catalogue",
-    "AS_PRINTED_ONLY",
-    "REGION_SPECS",
-    "RegionSpec",
-    "NO_RISK_FUNCTION",
-    "READINGS",
-    "DEFAULT_READING",
-    "SUBSTITUTE_FUNCTIONS",
-    "region_specs",
-    "no_risk_function",
-    "RiskFunction",
-    "NormalRisk",
-    "LognormalRisk",
-    "LogisticRisk",
-    "WeibullRisk",
-    "GumbelRisk",
+    *subject.__all__,
+    *_evaluate.__all__,
+    *_catalogue.__all__,
+    *regions.__all__,
+    *functions.__all__,
 ]

@@ -10,76 +10,9 @@
 Derivations, checks and decisions: ``docs/sensitivity.md``.
 """
 
-from .sobol import (
-    CONF_LEVEL,
-    DEFAULT_OUTPUTS,
-    DEFAULT_RESAMPLES,
-    INFLUENTIAL_ST,
-    ISHIGAMI_A,
-    ISHIGAMI_B,
-    SobolProblem,
-    SobolResult,
-    SobolSample,
-    StudyEvaluator,
-    analyze,
-    compare_with_regression,
-    design_problem,
-    ishigami,
-    ishigami_indices,
-    ishigami_problem,
-    linear_indices,
-    sample,
-    sobol_indices,
-    study_outputs,
-)
-from .surrogate import (
-    DEFAULT_FOLDS,
-    DEGREES,
-    MIN_CV_R2,
-    SURROGATE_N_BASE,
-    CVScore,
-    ResponseSurface,
-    Surrogate,
-    SurrogateRejectedError,
-    fit_response_surface,
-    fit_surrogate,
-    polynomial_indices,
-    study_surrogate,
-    surrogate_sobol,
-)
+from . import sobol, surrogate
+from .sobol import *  # noqa: F403
+from .surrogate import *  # noqa: F403
 
-__all__ = [
-    "CONF_LEVEL",
-    "DEFAULT_OUTPUTS",
-    "DEFAULT_RESAMPLES",
-    "INFLUENTIAL_ST",
-    "ISHIGAMI_A",
-    "ISHIGAMI_B",
-    "SobolProblem",
-    "SobolResult",
-    "SobolSample",
-    "StudyEvaluator",
-    "analyze",
-    "compare_with_regression",
-    "design_problem",
-    "ishigami",
-    "ishigami_indices",
-    "ishigami_problem",
-    "linear_indices",
-    "sample",
-    "sobol_indices",
-    "study_outputs",
-    "DEFAULT_FOLDS",
-    "DEGREES",
-    "MIN_CV_R2",
-    "SURROGATE_N_BASE",
-    "CVScore",
-    "ResponseSurface",
-    "Surrogate",
-    "SurrogateRejectedError",
-    "fit_response_surface",
-    "fit_surrogate",
-    "polynomial_indices",
-    "study_surrogate",
-    "surrogate_sobol",
-]
+#: The public names of :mod:`~pedsafe.sensitivity.sobol` and :mod:`~pedsafe.sensitivity.surrogate`.
+__all__ = [*sobol.__all__, *surrogate.__all__]

@@ -44,29 +44,19 @@ _SRC = {
 
 @dataclass(frozen=True)
 class ChannelSpec:
-    """Definition of one channel name.
+    """Definition of one channel name."""
 
-    Attributes
-    ----------
-    name : str
-        pedsafe channel name.
-    unit : str
-        SI unit of the values (the reader converts to it).
-    description : str
-        What is measured and where.
-    sign_convention : str
-        J211/1 sign convention of the values (what positive means).
-    cfc : int
-        SAE J211/1 channel frequency class to filter with (60, 180, 600 or 1000).
-    cfc_source : str
-        Where the class comes from.
-    """
-
+    #: pedsafe channel name.
     name: str
+    #: SI unit of the values (the reader converts to it).
     unit: str
+    #: What is measured and where.
     description: str
+    #: J211/1 sign convention of the values (what positive means).
     sign_convention: str
+    #: SAE J211/1 channel frequency class to filter with (60, 180, 600 or 1000).
     cfc: int
+    #: Where the class comes from.
     cfc_source: str
 
 
