@@ -11,10 +11,14 @@ Units are SI. "1" marks a dimensionless value. HIC is reported in its convention
 
 from __future__ import annotations
 
+import csv
+import functools
+import io
 import json
 import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 from .errors import InputError
@@ -40,65 +44,17 @@ class MetricSpec:
     sided: bool = False
 
 
-def _m(name, unit, description, nonnegative=True, sided=False):
-    return MetricSpec(name, unit, description, nonnegative, sided)
+#: Bundled table of the metric definitions (seed Table 8.1 and chapter 4; sidecar ``metrics.md``).
+_SPECS_FILE = "metrics.csv"
+_FLAGS = {"true": True, "false": False}
 
 
-# Seed Table 8.1 (metric per body region) and chapter 4 (the risk functions' predictors).
-_SPECS: tuple[MetricSpec, ...] = (
-    # head / skull / brain / face
-    _m("HIC15", "g^2.5 s", "Head Injury Criterion, 15 ms window, resultant head CG acceleration (CFC 1000)"),
-    _m("HIC36", "g^2.5 s", "Head Injury Criterion, 36 ms window, resultant head CG acceleration (CFC 1000)"),
-    _m("BrIC", "1", "Brain Injury Criterion (Takhounts 2013), peak |angular velocity| per axis (CFC 60)"),
-    _m("UBrIC_MPS", "1", "Universal Brain Injury Criterion, MPS-calibrated (Gabler 2018); reads as MPS"),
-    _m("UBrIC_CSDM", "1", "CSDM(0.25) estimate from UBrIC (Gabler 2018), the predictor of seed Eq 4.4"),
-    _m("scalp_force", "N", "Peak head (scalp) contact force, seed Eq 4.1"),
-    _m("face_force", "N", "Peak face contact force, seed Eq 4.9"),
-    _m("head_impact_time", "s", "Time of first head contact with the vehicle"),
-    _m("head_impact_speed", "m/s", "Head speed relative to the vehicle at first head contact"),
-    # neck
-    _m("Nij", "1", "Neck injury criterion, maximum over time, six-region scheme (seed Eq 4.6/4.7, CFC 600)"),
-    _m("NTF", "1", "Nij in tension-flexion, maximum over time"),
-    _m("NTE", "1", "Nij in tension-extension, maximum over time"),
-    _m("NCF", "1", "Nij in compression-flexion, maximum over time"),
-    _m("NCE", "1", "Nij in compression-extension, maximum over time"),
-    _m("upper_neck_tension", "N", "Peak upper-neck axial tension"),
-    _m("upper_neck_compression", "N", "Peak upper-neck axial compression (magnitude)"),
-    _m("upper_neck_shear_force", "N", "Peak resultant upper-neck shear force, sqrt(Fx^2 + Fy^2)"),
-    # upper extremity
-    _m("clavicle_force", "N", "Peak clavicle axial compressive force", sided=True),
-    _m("humerus_moment", "N m", "Peak humerus resultant bending moment", sided=True),
-    _m("forearm_moment", "N m", "Peak forearm (radius/ulna) resultant bending moment", sided=True),
-    _m("wrist_force", "N", "Peak wrist axial compressive force", sided=True),
-    # thorax / abdomen
-    _m("Cmax_lateral", "1", "Peak lateral chest deflection / initial half breadth, average of three levels (seed Fig 4.2)"),
-    _m("Cmax_ap", "1", "Peak a-p chest deflection near the sternum / initial depth"),
-    _m("VCmax_thorax", "m/s", "Viscous criterion max of V(t) C(t), thorax lateral"),
-    _m("VCmax_abdomen", "m/s", "Viscous criterion max of V(t) C(t), abdomen lateral (C: struck-side half breadth)"),
-    _m("VCmax", "m/s", "max(VCmax_thorax, VCmax_abdomen): the lateral VC fed to seed Eq 4.16"),
-    _m("Cmax_abdomen_ap", "1", "Peak a-p abdominal deflection / initial depth"),
-    _m("VCmaxCmax", "m/s", "VCmax times Cmax of a-p abdominal deflection (seed Eq 4.17)"),
-    _m("abdomen_force_T12", "N", "Peak lateral abdominal contact force at T12 level (Walfisch impactor area)"),
-    _m("abdomen_force_L2", "N", "Peak lateral abdominal contact force at L2 level (Viano impactor area)"),
-    # spine / pelvis / hip
-    _m("lumbar_force", "N", "Peak lumbar axial compressive force"),
-    _m("Cmax_lumbar_lateral", "1", "Peak lateral lumbar-region deflection / initial half breadth"),
-    _m("pelvis_force", "N", "Peak lateral pelvis contact force"),
-    _m("femoral_neck_force", "N", "Peak femoral neck axial compressive force", sided=True),
-    # lower extremity
-    _m("femur_moment_proximal", "N m", "Peak femur resultant bending moment at 1/3 length", sided=True),
-    _m("femur_moment_mid", "N m", "Peak femur resultant bending moment at mid-shaft", sided=True),
-    _m("femur_moment_distal", "N m", "Peak femur resultant bending moment at 2/3 length", sided=True),
-    _m("tibia_moment_proximal", "N m", "Peak tibia resultant bending moment at 1/3 length", sided=True),
-    _m("tibia_moment_mid", "N m", "Peak tibia resultant bending moment at mid-shaft", sided=True),
-    _m("tibia_moment_distal", "N m", "Peak tibia resultant bending moment at 2/3 length", sided=True),
-    _m("femoral_condyle_force", "N", "Peak femoral condyle axial compressive force (femur local axis)", sided=True),
-    _m("tibial_plateau_force", "N", "Peak tibial plateau axial compressive force (tibia local axis)", sided=True),
-    _m("knee_bending_angle", "rad", "Peak knee varus/valgus (lateral bending) angle magnitude", sided=True),
-    _m("knee_shear_displacement", "m", "Peak knee lateral shear displacement magnitude", sided=True),
-    _m("ankle_xversion_angle", "rad", "Peak ankle inversion/eversion angle magnitude", sided=True),
-    _m("ankle_axial_force", "N", "Ankle axial compressive force at the time of peak xversion angle", sided=True),
-)
+def _load_specs() -> tuple[MetricSpec, ...]:
+    text = resources.files("pedsafe").joinpath("data", _SPECS_FILE).read_text(encoding="utf-8")
+    return tuple(
+        MetricSpec(r["name"], r["unit"], r["description"], _FLAGS[r["nonnegative"]], _FLAGS[r["sided"]])
+        for r in csv.DictReader(io.StringIO(text))
+    )
 
 
 def _expand(specs):
@@ -112,14 +68,27 @@ def _expand(specs):
     return out
 
 
-#: All metric definitions by name (plain and per-side names).
-METRICS: Mapping[str, MetricSpec] = _expand(_SPECS)
+#: All metric definitions by name (plain and per-side names), read from ``data/metrics.csv`` on
+#: first use.
+METRICS: Mapping[str, MetricSpec]
+
+
+@functools.cache
+def _metrics() -> Mapping[str, MetricSpec]:
+    return _expand(_load_specs())
+
+
+def __getattr__(name: str):
+    # METRICS is read from the bundled table on first use, so importing the module stays cheap.
+    if name == "METRICS":
+        return _metrics()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def metric_spec(name: str) -> MetricSpec:
     """Definition of metric ``name``; :class:`InputError` if unknown."""
     try:
-        return METRICS[name]
+        return _metrics()[name]
     except KeyError:
         raise InputError("metric", name, "a metric name listed by `pedsafe metrics`") from None
 
@@ -175,7 +144,7 @@ class Metrics(Mapping[str, float]):
         """``{name: {"value": v, "unit": u[, "t1": s, "t2": s]}}``, the `--json` form."""
         out = {}
         for name, v in self.values.items():
-            entry = {"value": v, "unit": METRICS[name].unit}
+            entry = {"value": v, "unit": _metrics()[name].unit}
             w = self.windows.get(name)
             if w is not None:
                 entry["t1"] = w.t1

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..signals.channel import Channel
-from .limbs import _filtered, _same_time, _signal
+from .limbs import _filtered, _positive, _same_time, _signal
 
 __all__ = [
     "HEAD_CONTACT_THRESHOLD_N",
@@ -55,16 +55,6 @@ class HeadImpact:
     time: float
     #: Head speed relative to the vehicle at that time, m/s.
     speed: float
-
-
-def _threshold(threshold) -> float:
-    try:
-        thr = float(threshold)
-    except (TypeError, ValueError):
-        raise InputError("threshold", threshold, "a positive force (N)") from None
-    if not np.isfinite(thr) or thr <= 0.0:
-        raise InputError("threshold", threshold, "a positive force (N)")
-    return thr
 
 
 def first_crossing(time, values, threshold: float) -> float | None:
@@ -116,7 +106,7 @@ def head_impact_time(
     float or None
         None when the force never reaches ``threshold`` (no head contact in the record).
     """
-    thr = _threshold(threshold)
+    thr = _positive(threshold, "threshold", "a positive force (N)")
     f = _filtered(contact_force, cfc)
     return first_crossing(f.time, np.abs(f.values), thr)
 

@@ -22,6 +22,7 @@ from ..errors import InputError
 from ..signals.channel import Channel, uniform_step_tolerance
 from ..signals.filters import filter_channel
 from ..units import STANDARD_GRAVITY
+from .limbs import _require_finite
 
 __all__ = [
     "HIC15_WINDOW_S",
@@ -128,10 +129,7 @@ def _as_time(time, field: str = "time") -> tuple[np.ndarray, float]:
     t = np.asarray(time, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise InputError(field, f"shape {t.shape}", "a 1-D array of >= 2 sample times (s)")
-    bad = ~np.isfinite(t)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{field}[{i}]", float(t[i]), "finite numbers (s)")
+    _require_finite(t, field, "finite numbers (s)")
     d = np.diff(t)
     if (d <= 0).any():
         i = int(np.flatnonzero(d <= 0)[0])
@@ -154,11 +152,7 @@ def _as_samples(values, n: int, field: str, unit: str) -> np.ndarray:
     v = np.asarray(values, dtype=float)
     if v.shape != (n,):
         raise InputError(field, f"shape {v.shape}", f"shape ({n},), one sample per time")
-    bad = ~np.isfinite(v)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{field}[{i}]", float(v[i]), f"finite numbers ({unit})")
-    return v
+    return _require_finite(v, field, f"finite numbers ({unit})")
 
 
 def _as_window(window, field: str = "window") -> float:

@@ -43,16 +43,32 @@ __all__ = [
 CFC_FORCE = 600
 
 
+def _require_finite(arr: np.ndarray, field: str, allowed: str = "finite numbers") -> np.ndarray:
+    """``arr`` unchanged when every element is finite; InputError naming the first that is not."""
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(f"{field}[{i}]", float(arr[i]), allowed)
+    return arr
+
+
+def _positive(value, field: str, allowed: str) -> float:
+    """``value`` as a finite float > 0; InputError with ``allowed`` otherwise."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(field, value, allowed) from None
+    if not np.isfinite(v) or v <= 0.0:
+        raise InputError(field, value, allowed)
+    return v
+
+
 def _signal(x, field: str) -> np.ndarray:
     """``x`` as a finite 1-D float array with at least one sample; InputError otherwise."""
     arr = np.asarray(x, dtype=float)
     if arr.ndim != 1 or arr.size < 1:
         raise InputError(field, f"shape {arr.shape}", "a 1-D array of samples")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{field}[{i}]", float(arr[i]), "finite numbers")
-    return arr
+    return _require_finite(arr, field)
 
 
 def _same_shape(a: np.ndarray, b: np.ndarray, name_a: str, name_b: str) -> None:

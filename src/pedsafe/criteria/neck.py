@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import InputError
 from ..signals.channel import Channel
 from ..signals.filters import filter_channel
+from .limbs import _require_finite
 
 __all__ = [
     "NECK_CFC",
@@ -122,11 +123,7 @@ def _as_load(values, field: str, unit: str, n: int | None = None) -> np.ndarray:
     if v.ndim != 1 or v.size < 1 or (n is not None and v.size != n):
         want = f"({n},)" if n is not None else "(n,), n >= 1"
         raise InputError(field, f"shape {v.shape}", f"a 1-D array of shape {want} in {unit}")
-    bad = ~np.isfinite(v)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{field}[{i}]", float(v[i]), f"finite numbers ({unit})")
-    return v
+    return _require_finite(v, field, f"finite numbers ({unit})")
 
 
 def _limits(dummy) -> NijLimits:

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..signals.channel import Channel
-from .limbs import _filtered, _same_time, _signal
+from .limbs import _filtered, _positive, _same_time, _signal
 
 __all__ = [
     "CFC_DEFLECTION",
@@ -102,16 +102,6 @@ def peak_compression_ratio(breadth, *, initial_breadth: float | None = None) -> 
     return float(max(0.0, np.max(compression(breadth, initial_breadth=initial_breadth))))
 
 
-def _check_dt(dt) -> float:
-    try:
-        d = float(dt)
-    except (TypeError, ValueError):
-        raise InputError("dt", dt, "a positive sample interval (s)") from None
-    if not np.isfinite(d) or d <= 0.0:
-        raise InputError("dt", dt, "a positive sample interval (s)")
-    return d
-
-
 def deflection_velocity(d, dt: float) -> np.ndarray:
     """Deflection velocity ``V = dD/dt`` (m/s) by the 5-point central difference.
 
@@ -129,7 +119,7 @@ def deflection_velocity(d, dt: float) -> np.ndarray:
         samples 1 and n-2: central difference; samples 0 and n-1: 2nd-order one-sided difference.
     """
     x = _signal(d, "deflection")
-    h = _check_dt(dt)
+    h = _positive(dt, "dt", "a positive sample interval (s)")
     n = x.size
     if n < _MIN_SAMPLES_VELOCITY:
         raise InputError("deflection", f"{n} samples", f">= {_MIN_SAMPLES_VELOCITY} samples")

@@ -191,8 +191,21 @@ class RiskFunction:
 _BASE_FIELDS = frozenset({"id", "metrics", "units", "ais", "source", "note", "covariates"})
 
 
+class _ProbitRisk(RiskFunction):
+    """P = Phi(z): the shared cdf / sf of :class:`NormalRisk` and :class:`LognormalRisk`."""
+
+    def _z(self, x):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _cdf(self, x):
+        return ndtr(self._z(x))
+
+    def _sf(self, x):
+        return ndtr(-self._z(x))
+
+
 @dataclass(frozen=True, kw_only=True)
-class NormalRisk(RiskFunction):
+class NormalRisk(_ProbitRisk):
     """P = Phi((x - mu) / sigma) = 1/2 (1 + erf((x - mu) / (sigma sqrt 2))); mu, sigma in fit units."""
 
     mu: float
@@ -201,15 +214,9 @@ class NormalRisk(RiskFunction):
     def _z(self, x):
         return (x - self.mu) / self.sigma
 
-    def _cdf(self, x):
-        return ndtr(self._z(x))
-
-    def _sf(self, x):
-        return ndtr(-self._z(x))
-
 
 @dataclass(frozen=True, kw_only=True)
-class LognormalRisk(RiskFunction):
+class LognormalRisk(_ProbitRisk):
     """P = Phi((ln x - mu) / sigma), x in fit units; P = 0 at x = 0."""
 
     mu: float
@@ -217,12 +224,6 @@ class LognormalRisk(RiskFunction):
 
     def _z(self, x):
         return (_log(x) - self.mu) / self.sigma
-
-    def _cdf(self, x):
-        return ndtr(self._z(x))
-
-    def _sf(self, x):
-        return ndtr(-self._z(x))
 
 
 @dataclass(frozen=True, kw_only=True)
