@@ -6,7 +6,9 @@ input without reading the source.
 
 from __future__ import annotations
 
-__all__ = ["PedsafeError", "InputError", "StorageError"]
+import math
+
+__all__ = ["PedsafeError", "InputError", "StorageError", "finite_float"]
 
 
 class PedsafeError(Exception):
@@ -35,6 +37,22 @@ class InputError(PedsafeError, ValueError):
             # keep both ends: a path's file name and a list's last items are what identify it
             shown = shown[:38] + "..." + shown[-39:]
         super().__init__(f"{field}: got {shown}; allowed: {allowed}")
+
+
+def finite_float(value: object, field: str, allowed: str = "a finite number",
+                 within: tuple[float, float] | None = None) -> float:
+    """``value`` as a finite float (inside the closed interval ``within`` when given).
+
+    Raises :class:`InputError` ``(field, value, allowed)`` when ``float(value)`` fails, is NaN or
+    infinite, or lies outside ``within``.
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(field, value, allowed) from None
+    if not math.isfinite(v) or (within is not None and not within[0] <= v <= within[1]):
+        raise InputError(field, value, allowed)
+    return v
 
 
 class StorageError(PedsafeError):

@@ -15,13 +15,12 @@ import csv
 import functools
 import io
 import json
-import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from .errors import InputError
+from .errors import InputError, finite_float
 
 __all__ = ["MetricSpec", "METRICS", "Window", "Metrics", "metric_spec", "SIDES"]
 
@@ -116,12 +115,7 @@ class Metrics(Mapping[str, float]):
         clean = {}
         for name, value in self.values.items():
             spec = metric_spec(name)
-            try:
-                v = float(value)
-            except (TypeError, ValueError):
-                raise InputError(name, value, "a finite number") from None
-            if not math.isfinite(v):
-                raise InputError(name, value, "a finite number")
+            v = finite_float(value, name)
             if spec.nonnegative and v < 0.0:
                 raise InputError(name, value, f"a value >= 0 ({spec.unit})")
             clean[name] = v

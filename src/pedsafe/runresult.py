@@ -9,11 +9,10 @@ nothing to import and sits below both the impact model and the study.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from .errors import InputError
+from .errors import InputError, finite_float
 from .metrics import Metrics
 
 __all__ = ["STATUSES", "RunResult"]
@@ -57,12 +56,6 @@ class RunResult:
         metrics = dict(Metrics(dict(self.metrics)).values)
         summary = {}
         for key, value in dict(self.summary).items():
-            try:
-                v = float(value)
-            except (TypeError, ValueError):
-                raise InputError(f"summary[{key}]", value, "a finite number") from None
-            if not math.isfinite(v):
-                raise InputError(f"summary[{key}]", value, "a finite number")
-            summary[str(key)] = v
+            summary[str(key)] = finite_float(value, f"summary[{key}]")
         object.__setattr__(self, "metrics", metrics)
         object.__setattr__(self, "summary", summary)

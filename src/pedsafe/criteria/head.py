@@ -20,9 +20,8 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from ..errors import InputError
 from ..signals.channel import Channel, uniform_step_tolerance
-from ..signals.filters import filter_channel
 from ..units import STANDARD_GRAVITY
-from .limbs import _require_finite
+from .limbs import _check_unit, _one_time_base, _require, _require_finite
 
 __all__ = [
     "HIC15_WINDOW_S",
@@ -520,26 +519,12 @@ def csdm_from_bric(bric_value) -> float:
 _AXES = ("x", "y", "z")
 
 
-def _require(channels: Mapping[str, Channel], name: str, needed_for: str) -> Channel:
-    require = getattr(channels, "require", None)
-    if require is not None:
-        return require(name, needed_for=needed_for)
-    if name not in channels:
-        raise InputError("channel", name, f"a channel present in the input (needed for {needed_for})")
-    return channels[name]
-
-
 def _triad(channels, prefix: str, unit: str, needed_for: str, cfc: int | None) -> tuple[np.ndarray, np.ndarray]:
     chans = [_require(channels, f"{prefix}_{ax}", needed_for) for ax in _AXES]
     for ch in chans:
-        if ch.unit != unit:
-            raise InputError(f"{ch.name}.unit", ch.unit, f"{unit!r} (SI; convert at the reader)")
+        _check_unit(ch, unit)
     t0 = chans[0].time
-    for ch in chans[1:]:
-        if ch.time.shape != t0.shape or not np.array_equal(ch.time, t0):
-            raise InputError(f"{ch.name}.time", repr(ch), f"the same time base as {chans[0].name}")
-    if cfc is not None:
-        chans = [filter_channel(ch, cfc) for ch in chans]
+    chans = _one_time_base(chans, cfc)
     return t0, np.column_stack([ch.values for ch in chans])
 
 

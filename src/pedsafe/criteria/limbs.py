@@ -22,9 +22,11 @@ femur, tibia and other limb load cells and for spine and pelvis loads).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, finite_float
 from ..signals.channel import Channel
 from ..signals.filters import filter_channel
 
@@ -54,11 +56,8 @@ def _require_finite(arr: np.ndarray, field: str, allowed: str = "finite numbers"
 
 def _positive(value, field: str, allowed: str) -> float:
     """``value`` as a finite float > 0; InputError with ``allowed`` otherwise."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(field, value, allowed) from None
-    if not np.isfinite(v) or v <= 0.0:
+    v = finite_float(value, field, allowed)
+    if v <= 0.0:
         raise InputError(field, value, allowed)
     return v
 
@@ -80,6 +79,32 @@ def _filtered(ch: Channel, cfc: int | None) -> Channel:
     if not isinstance(ch, Channel):
         raise InputError("channel", type(ch).__name__, "a pedsafe.signals.Channel")
     return ch if cfc is None else filter_channel(ch, cfc)
+
+
+def _require(channels: Mapping[str, Channel], name: str, needed_for: str) -> Channel:
+    """Channel ``name`` of ``channels`` (a ChannelSet or a plain mapping); InputError if absent."""
+    require = getattr(channels, "require", None)
+    if require is not None:
+        return require(name, needed_for=needed_for)
+    if name not in channels:
+        raise InputError("channel", name, f"a channel present in the input (needed for {needed_for})")
+    return channels[name]
+
+
+def _check_unit(ch: Channel, unit: str) -> None:
+    if ch.unit != unit:
+        raise InputError(f"{ch.name}.unit", ch.unit, f"{unit!r} (SI; convert at the reader)")
+
+
+def _one_time_base(chans: list[Channel], cfc: int | None) -> list[Channel]:
+    """``chans``, filtered at ``cfc`` (None: as given); InputError unless all share one time base."""
+    t0 = chans[0].time
+    for ch in chans[1:]:
+        if ch.time.shape != t0.shape or not np.array_equal(ch.time, t0):
+            raise InputError(f"{ch.name}.time", repr(ch), f"the same time base as {chans[0].name}")
+    if cfc is not None:
+        chans = [filter_channel(ch, cfc) for ch in chans]
+    return chans
 
 
 def _same_time(a: Channel, b: Channel) -> None:

@@ -17,8 +17,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..signals.channel import Channel
-from ..signals.filters import filter_channel
-from .limbs import _require_finite
+from .limbs import _check_unit, _one_time_base, _require, _require_finite
 
 __all__ = [
     "NECK_CFC",
@@ -260,16 +259,9 @@ def neck_peaks(force_x, force_y, force_z) -> NeckPeaks:
     )
 
 
-def _require(channels: Mapping[str, Channel], name: str, unit: str, needed_for: str) -> Channel:
-    require = getattr(channels, "require", None)
-    if require is not None:
-        ch = require(name, needed_for=needed_for)
-    elif name in channels:
-        ch = channels[name]
-    else:
-        raise InputError("channel", name, f"a channel present in the input (needed for {needed_for})")
-    if ch.unit != unit:
-        raise InputError(f"{ch.name}.unit", ch.unit, f"{unit!r} (SI; convert at the reader)")
+def _require_unit(channels: Mapping[str, Channel], name: str, unit: str, needed_for: str) -> Channel:
+    ch = _require(channels, name, needed_for)
+    _check_unit(ch, unit)
     return ch
 
 
@@ -302,17 +294,12 @@ def neck_from_channels(
     lim = _limits(dummy)
     need = "Nij and neck force peaks"
     chans = [
-        _require(channels, "upper_neck_force_x", "N", need),
-        _require(channels, "upper_neck_force_y", "N", need),
-        _require(channels, "upper_neck_force_z", "N", need),
-        _require(channels, "upper_neck_moment_y", "N m", need),
+        _require_unit(channels, "upper_neck_force_x", "N", need),
+        _require_unit(channels, "upper_neck_force_y", "N", need),
+        _require_unit(channels, "upper_neck_force_z", "N", need),
+        _require_unit(channels, "upper_neck_moment_y", "N m", need),
     ]
-    t0 = chans[0].time
-    for ch in chans[1:]:
-        if ch.time.shape != t0.shape or not np.array_equal(ch.time, t0):
-            raise InputError(f"{ch.name}.time", repr(ch), f"the same time base as {chans[0].name}")
-    if cfc is not None:
-        chans = [filter_channel(ch, cfc) for ch in chans]
+    chans = _one_time_base(chans, cfc)
     fx, fy, fz, my = (ch.values for ch in chans)
     offset = None
     if condyle_correction:

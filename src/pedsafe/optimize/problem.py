@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, finite_float
 from ..units import to_si
 from ..vehicle import DesignSpace, design_space
 
@@ -108,7 +108,7 @@ class DesignProblem:
         fixed_items = []
         for name, value in dict(fixed or {}).items():
             space.index(name)
-            v = _finite(value, f"fixed[{name}]")
+            v = finite_float(value, f"fixed[{name}]")
             if not 0.0 <= v <= 1.0:
                 raise InputError(f"fixed[{name}]", value, "a normalised value in [0, 1] (inside Table 9.1)")
             fixed_items.append((name, v))
@@ -346,7 +346,7 @@ def parse_variable_value(key: str, value, space: DesignSpace | None = None, *, f
                         (var.si_unit, f"{var.name}_{var.si_unit}")):
             if key != k:
                 continue
-            v = _finite(value, fld)
+            v = finite_float(value, fld)
             factor = float(to_si(1.0, unit)[0])
             si = v * factor
             tol = 1e-9 * (var.upper - var.lower)
@@ -357,16 +357,6 @@ def parse_variable_value(key: str, value, space: DesignSpace | None = None, *, f
             return var.name, float(np.clip((si - var.lower) / (var.upper - var.lower), 0.0, 1.0))
     allowed = ", ".join(f"{v.name}_{v.unit_printed}" for v in sp.variables)
     raise InputError(fld, key, f"one of: {allowed} (or the bare SI name)")
-
-
-def _finite(value, field: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(field, value, "a finite number") from None
-    if not math.isfinite(v):
-        raise InputError(field, value, "a finite number")
-    return v
 
 
 def _check_speeds(speeds_kph) -> tuple[float, ...]:

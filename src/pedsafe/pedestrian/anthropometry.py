@@ -8,10 +8,9 @@ and the model README. Joint stiffnesses that come from a gravity (posture) rule 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from ..errors import InputError
+from ..errors import InputError, finite_float
 
 __all__ = [
     "Anthropometry",
@@ -65,12 +64,7 @@ class Anthropometry:
             ("stature_m", self.stature_m, STATURE_RANGE_M),
             ("mass_kg", self.mass_kg, MASS_RANGE_KG),
         ):
-            try:
-                v = float(value)
-            except (TypeError, ValueError):
-                raise InputError(field, value, f"a finite number in [{lo}, {hi}]") from None
-            if not math.isfinite(v) or not lo <= v <= hi:
-                raise InputError(field, value, f"a finite number in [{lo}, {hi}]")
+            v = finite_float(value, field, f"a finite number in [{lo}, {hi}]", within=(lo, hi))
             object.__setattr__(self, field, v)
         if self.sex not in SEXES:
             raise InputError("sex", self.sex, "one of: " + ", ".join(SEXES))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..errors import InputError
+from ..errors import finite_float
 
 __all__ = ["Subject", "DEFAULT_SUBJECT", "DEFAULT_AGE_YEARS", "DEFAULT_MASS_KG"]
 
@@ -45,12 +45,7 @@ class Subject:
             ("age_years", self.age_years, _AGE_RANGE),
             ("mass_kg", self.mass_kg, _MASS_RANGE),
         ):
-            try:
-                v = float(value)
-            except (TypeError, ValueError):
-                raise InputError(name, value, f"a number in [{lo:g}, {hi:g}]") from None
-            if not lo <= v <= hi:  # also rejects NaN
-                raise InputError(name, value, f"a number in [{lo:g}, {hi:g}]")
+            v = finite_float(value, name, f"a number in [{lo:g}, {hi:g}]", within=(lo, hi))
             object.__setattr__(self, name, v)
 
     def to_json_dict(self) -> dict:
