@@ -21,9 +21,13 @@ Codes pedsafe does not map are skipped with one :class:`IsoMmeWarning` listing t
 
 from __future__ import annotations
 
+import csv
+import functools
+import io
 import math
 import warnings
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -47,8 +51,6 @@ _UNIT_SPELLING = {
     "deg/s**2": "deg/s^2", "°/s": "deg/s", "°": "deg", "degree": "deg", "degrees": "deg",
     "kNm": "kN m", "N*mm": "N mm",
 }
-
-_SRC_CODE = "ISO/TS 13499 RED B 1.6.2 code structure"
 
 
 class IsoMmeWarning(UserWarning):
@@ -80,43 +82,26 @@ class IsoMmeRule:
     source: str
 
 
-def _r(main, fl1, fl2, dim, dirs, name, source=_SRC_CODE):
-    return IsoMmeRule(main, fl1, fl2, dim, dirs, name, source)
+#: Bundled mapping table, one row per rule with its source (sidecar ``iso_mme_map.md``).
+_MAP_FILE = "iso_mme_map.csv"
+
+#: The mapping table: ISO-MME code fields -> pedsafe channel name, read from ``data/iso_mme_map.csv``
+#: on first use.
+ISO_MME_MAP: tuple[IsoMmeRule, ...]
 
 
-_SITE = "; site from fine location 2 (UP proximal, 00/MI mid, LO distal): pedsafe convention"
+@functools.cache
+def _rules() -> tuple[IsoMmeRule, ...]:
+    text = resources.files("pedsafe").joinpath("data", _MAP_FILE).read_text(encoding="utf-8")
+    return tuple(IsoMmeRule(**row) for row in csv.DictReader(io.StringIO(text)))
 
-#: The mapping table: ISO-MME code fields -> pedsafe channel name (see docs/channels.md).
-ISO_MME_MAP: tuple[IsoMmeRule, ...] = (
-    _r("HEAD", "00", "00", "AC", "XYZ", "head_acc_{d}", _SRC_CODE + "; e.g. 11HEAD0000H3ACXP"),
-    _r("HEAD", "CG", "00", "AC", "XYZ", "head_acc_{d}", _SRC_CODE + " (fine location 1 CG = centre of gravity)"),
-    _r("HEAD", "00", "00", "AV", "XYZ", "head_angvel_{d}", _SRC_CODE + "; e.g. 11HEAD0000H3AVXP"),
-    _r("HEAD", "CG", "00", "AV", "XYZ", "head_angvel_{d}"),
-    _r("HEAD", "00", "00", "AA", "XYZ", "head_angacc_{d}"),
-    _r("HEAD", "CG", "00", "AA", "XYZ", "head_angacc_{d}"),
-    _r("HEAD", "00", "00", "VE", "XYZ", "head_vel_{d}"),
-    _r("HEAD", "CG", "00", "VE", "XYZ", "head_vel_{d}"),
-    _r("NECK", "UP", "00", "FO", "XYZ", "upper_neck_force_{d}", _SRC_CODE + "; e.g. 11NECKUP00H3FOZA"),
-    _r("NECK", "UP", "00", "MO", "XYZ", "upper_neck_moment_{d}", _SRC_CODE + "; e.g. 11NECKUP00H3MOYA"),
-    _r("LUSP", "00", "00", "FO", "Z", "lumbar_force_z"),
-    _r("UPAR", "side", "00", "MO", "XY", "humerus_moment_{s}_{d}"),
-    _r("HUMS", "side", "00", "MO", "XY", "humerus_moment_{s}_{d}"),
-    _r("FOAR", "side", "00", "MO", "XY", "forearm_moment_{s}_{d}"),
-    _r("FEMR", "side", "UP", "MO", "XY", "femur_moment_proximal_{s}_{d}", _SRC_CODE + _SITE),
-    _r("FEMR", "side", "00", "MO", "XY", "femur_moment_mid_{s}_{d}", _SRC_CODE + "; e.g. 11FEMRLE00H3MOXB" + _SITE),
-    _r("FEMR", "side", "MI", "MO", "XY", "femur_moment_mid_{s}_{d}", _SRC_CODE + _SITE),
-    _r("FEMR", "side", "LO", "MO", "XY", "femur_moment_distal_{s}_{d}", _SRC_CODE + _SITE),
-    _r("FEMR", "side", "LO", "FO", "Z", "femoral_condyle_force_{s}", _SRC_CODE + "; lower femur axial force"),
-    _r("TIBI", "side", "UP", "MO", "XY", "tibia_moment_proximal_{s}_{d}", _SRC_CODE + "; e.g. 11TIBILEUPH3MOXB" + _SITE),
-    _r("TIBI", "side", "00", "MO", "XY", "tibia_moment_mid_{s}_{d}", _SRC_CODE + _SITE),
-    _r("TIBI", "side", "MI", "MO", "XY", "tibia_moment_mid_{s}_{d}", _SRC_CODE + _SITE),
-    _r("TIBI", "side", "LO", "MO", "XY", "tibia_moment_distal_{s}_{d}", _SRC_CODE + _SITE),
-    _r("TIBI", "side", "UP", "FO", "Z", "tibial_plateau_force_{s}", _SRC_CODE + "; upper tibia axial force"),
-    _r("TIBI", "side", "LO", "FO", "Z", "ankle_force_z_{s}", _SRC_CODE + "; lower tibia axial force"),
-    _r("KNEE", "side", "00", "AN", "X", "knee_varus_angle_{s}", _SRC_CODE + "; varus/valgus is rotation about x: pedsafe convention"),
-    _r("KNEE", "side", "00", "DS", "Y", "knee_shear_{s}", _SRC_CODE + "; lateral shear is displacement along y: pedsafe convention"),
-    _r("ANKL", "side", "00", "AN", "X", "ankle_xversion_angle_{s}", _SRC_CODE + "; inversion/eversion is rotation about x: pedsafe convention"),
-)
+
+def __getattr__(name: str):
+    # ISO_MME_MAP is read from the bundled table on first use, so importing the module stays cheap.
+    if name == "ISO_MME_MAP":
+        return _rules()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 # Filter-class letters of unfiltered or prefiltered data (ISO/TS 13499: 0 unfiltered,
 # P prefiltered > CFC 1000); preferred when two files map to one channel, because pedsafe applies
@@ -131,7 +116,7 @@ def iso_mme_name(code: str) -> str | None:
     if len(code) != _CODE_LEN:
         return None
     main, fl1, fl2, dim, direction = code[2:6], code[6:8], code[8:10], code[12:14], code[14]
-    for rule in ISO_MME_MAP:
+    for rule in _rules():
         if (rule.main_location, rule.fine_location_2, rule.dimension) != (main, fl2, dim):
             continue
         if direction not in rule.directions:

@@ -49,6 +49,7 @@ from types import MappingProxyType
 import mujoco
 import numpy as np
 
+from ..criteria import first_crossing
 from ..errors import InputError
 from ..pedestrian import FIFTY_MALE, Anthropometry, build
 from ..pedestrian.model import BONE_SITES, WOBBLE_SUFFIX
@@ -505,7 +506,7 @@ class BendingRecord:
 
     def time_to_moment(self, moment_nm: float) -> float | None:
         """First time [s] the loaded-site moment reaches ``moment_nm`` (None if never)."""
-        return _crossing(self.time, self.loaded_moment, moment_nm)
+        return first_crossing(self.time, self.loaded_moment, moment_nm)
 
     def at_failure(self, values) -> float:
         """``values`` linearly interpolated at the failure time (nan if no failure)."""
@@ -518,17 +519,6 @@ class BendingRecord:
         if self.failure_time_s is None:
             return slice(0, self.time.size)
         return slice(0, int(np.searchsorted(self.time, self.failure_time_s)) + 1)
-
-
-def _crossing(t, y, level):
-    idx = np.flatnonzero(y >= level)
-    if idx.size == 0:
-        return None
-    i = int(idx[0])
-    if i == 0:
-        return float(t[0])
-    y0, y1 = y[i - 1], y[i]
-    return float(t[i - 1] + (level - y0) / (y1 - y0) * (t[i] - t[i - 1]))
 
 
 @dataclass(frozen=True)
@@ -711,7 +701,7 @@ def _run(rig, v, m_fail, duration_s, k, alpha):
     a = np.array(rows, float)
     moments = {"proximal": a[:, 8], "mid": a[:, 9], "distal": a[:, 10]}
     t = a[:, 0]
-    tf = _crossing(t, moments[rig.load_site], m_fail)
+    tf = first_crossing(t, moments[rig.load_site], m_fail)
     return BendingRecord(rig=rig, time=t, ram_displacement=a[:, 1], ram_velocity=a[:, 2],
                          ram_force=a[:, 3], prox_cup_force=a[:, 4], dist_cup_force=a[:, 5],
                          prox_cup_angle=a[:, 6], dist_cup_angle=a[:, 7],
