@@ -168,18 +168,25 @@ def mode_setup(mode: str, *, anthropometry: Anthropometry = FIFTY_MALE) -> Trunk
     side = DEFAULT_STANCE.struck_side
     lateral = np.array([1.0, 0.0, 0.0])  # struck side faces -x (model docstring)
     posterior = -lm["anterior"]
+
+    def setup(region, impactor, target, direction, *, contact_geoms, landmark, departures,
+              deflection_body=None, deflection_offset_m=None) -> TrunkSetup:
+        # the fields every mode fills the same way: run length by region, aim height from target
+        offset = np.zeros(3) if deflection_offset_m is None else deflection_offset_m
+        return TrunkSetup(mode=mode, region=region, impactor=impactor, speed_mps=speed, target=target,
+                          direction=direction, contact_geoms=contact_geoms, deflection_body=deflection_body,
+                          deflection_offset_m=offset, duration_s=_DURATION_S[region], landmark=landmark,
+                          landmark_height_m=float(target[2]), departures=departures)
+
     if mode.startswith("AbdomenF"):
         target = lm["abdomen_plate_front_geom"]
-        return TrunkSetup(
-            mode=mode, region="abdomen", impactor=CAVANAUGH_IMPACTOR, speed_mps=speed,
-            target=target, direction=posterior,
+        return setup(
+            "abdomen", CAVANAUGH_IMPACTOR, target, posterior,
             contact_geoms=("abdomen_plate_front_geom", "abdomen_geom", "pelvis_geom",
                            "lower_thorax_geom"),
             deflection_body="lumbar", deflection_offset_m=lm["abdomen_spine_local"],
-            duration_s=_DURATION_S["abdomen"],
             landmark=("L3 level (Cavanaugh 1986); struck at the centre of the model's anterior "
                       "abdominal plate, the only deformable anterior abdomen of the model"),
-            landmark_height_m=float(target[2]),
             departures=(
                 "The model's lumbar body is one rigid body from the omphalion (L3/L4, "
                 f"z = {lm['omphalion_z']:.3f} m) to the xiphoid; at the omphalion only the "
@@ -193,17 +200,14 @@ def mode_setup(mode: str, *, anthropometry: Anthropometry = FIFTY_MALE) -> Trunk
         z = lm["xiphoid_z"] - VIANO_BELOW_XIPHOID_M * scale
         plate = lm[f"abdomen_plate_{side}_geom"]
         target = np.array([plate[0], plate[1], z])
-        return TrunkSetup(
-            mode=mode, region="abdomen", impactor=VIANO_IMPACTOR, speed_mps=speed,
-            target=target, direction=lateral,
+        return setup(
+            "abdomen", VIANO_IMPACTOR, target, lateral,
             contact_geoms=(f"abdomen_plate_{side}_geom", f"lumbar_plate_{side}_geom",
                            f"thorax_lower_plate_{side}_geom", "abdomen_geom",
                            "lower_thorax_geom", "pelvis_geom"),
             deflection_body="lumbar", deflection_offset_m=lm["abdomen_spine_local"],
-            duration_s=_DURATION_S["abdomen"],
             landmark=(f"{VIANO_BELOW_XIPHOID_M * scale:.3f} m below the xiphoid (the lumbar / "
                       "lower-thorax joint of the model), on the struck-side abdomen plate line"),
-            landmark_height_m=float(z),
             departures=(
                 "Pure lateral blow on the model's struck side (the PMHS was turned 30 deg so "
                 "that the contact was lateral, seed §6.6); arms not struck (raised in the "
@@ -211,15 +215,11 @@ def mode_setup(mode: str, *, anthropometry: Anthropometry = FIFTY_MALE) -> Trunk
                 "rigid lumbar body (the abdomen plates' spine site)."))
     if mode.startswith("PelvisL"):
         target = lm[f"hip_{side}"]
-        return TrunkSetup(
-            mode=mode, region="pelvis", impactor=VIANO_IMPACTOR, speed_mps=speed,
-            target=target, direction=lateral,
+        return setup(
+            "pelvis", VIANO_IMPACTOR, target, lateral,
             contact_geoms=(f"pelvis_plate_{side}_geom", "pelvis_geom"),
-            deflection_body=None, deflection_offset_m=np.zeros(3),
-            duration_s=_DURATION_S["pelvis"],
             landmark=("greater trochanter: at the hip joint centre height in the model (the "
                       "trochanter tip lies near the level of the femoral head centre; labelled)"),
-            landmark_height_m=float(target[2]),
             departures=(
                 "The struck-side hip (seed: right; pedsafe default struck side left, the "
                 "model is mirror-symmetric). The trochanter region is the struck lateral "
@@ -232,15 +232,11 @@ def mode_setup(mode: str, *, anthropometry: Anthropometry = FIFTY_MALE) -> Trunk
                 "represents. Subject free, gravity off."))
     # head
     target = lm["head_geom"]
-    return TrunkSetup(
-        mode=mode, region="head", impactor=MELVIN_IMPACTOR, speed_mps=speed,
-        target=target, direction=posterior,
+    return setup(
+        "head", MELVIN_IMPACTOR, target, posterior,
         contact_geoms=("head_geom",),
-        deflection_body=None, deflection_offset_m=np.zeros(3),
-        duration_s=_DURATION_S["head"],
         landmark=("forehead, mid-sagittal: the head ellipsoid's anterior pole at its centre "
                   "height, where its normal is the impact direction (seed §6.1)"),
-        landmark_height_m=float(target[2]),
         departures=(
             "Standing, not seated; the face ellipsoid (nose/mouth) is not struck (the disc's "
             "lower rim overlaps it in the model only). The head is rigid; the compliance is "
