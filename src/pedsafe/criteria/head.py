@@ -20,8 +20,8 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from ..errors import InputError
 from ..signals.channel import Channel, uniform_step_tolerance
-from ..signals.filters import filter_channel
 from ..units import STANDARD_GRAVITY
+from .limbs import _check_unit, _one_time_base, _require, _require_finite
 
 __all__ = [
     "HIC15_WINDOW_S",
@@ -99,26 +99,19 @@ _HIC_EXPONENT = 2.5
 
 @dataclass(frozen=True)
 class HICResult:
-    """Head Injury Criterion and its time window.
+    """Head Injury Criterion and its time window."""
 
-    Attributes
-    ----------
-    value : float
-        HIC, g^2.5 s (resultant acceleration in g, time in s).
-    t1, t2 : float
-        Start and end of the maximising window, s (sample times). When no window has a positive
-        mean acceleration (``value == 0``), ``t1 == t2 ==`` the first sample time.
-    window : float
-        The maximum window length asked for, s (0.015 for HIC15).
-    record_shorter_than_window : bool
-        True when the record (last minus first sample time) is shorter than ``window``; HIC is
-        then the maximum over the windows that exist, all shorter than ``window``.
-    """
-
+    #: HIC, g^2.5 s (resultant acceleration in g, time in s).
     value: float
+    #: Start of the maximising window, s (a sample time). When no window has a positive mean
+    #: acceleration (``value == 0``), ``t1 == t2 ==`` the first sample time.
     t1: float
+    #: End of the maximising window, s (a sample time; equal to ``t1`` when ``value == 0``).
     t2: float
+    #: The maximum window length asked for, s (0.015 for HIC15).
     window: float
+    #: True when the record (last minus first sample time) is shorter than ``window``; HIC is then
+    #: the maximum over the windows that exist, all shorter than ``window``.
     record_shorter_than_window: bool = False
 
     @property
@@ -135,10 +128,7 @@ def _as_time(time, field: str = "time") -> tuple[np.ndarray, float]:
     t = np.asarray(time, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise InputError(field, f"shape {t.shape}", "a 1-D array of >= 2 sample times (s)")
-    bad = ~np.isfinite(t)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{field}[{i}]", float(t[i]), "finite numbers (s)")
+    _require_finite(t, field, "finite numbers (s)")
     d = np.diff(t)
     if (d <= 0).any():
         i = int(np.flatnonzero(d <= 0)[0])
@@ -161,11 +151,7 @@ def _as_samples(values, n: int, field: str, unit: str) -> np.ndarray:
     v = np.asarray(values, dtype=float)
     if v.shape != (n,):
         raise InputError(field, f"shape {v.shape}", f"shape ({n},), one sample per time")
-    bad = ~np.isfinite(v)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{field}[{i}]", float(v[i]), f"finite numbers ({unit})")
-    return v
+    return _require_finite(v, field, f"finite numbers ({unit})")
 
 
 def _as_window(window, field: str = "window") -> float:
@@ -533,26 +519,12 @@ def csdm_from_bric(bric_value) -> float:
 _AXES = ("x", "y", "z")
 
 
-def _require(channels: Mapping[str, Channel], name: str, needed_for: str) -> Channel:
-    require = getattr(channels, "require", None)
-    if require is not None:
-        return require(name, needed_for=needed_for)
-    if name not in channels:
-        raise InputError("channel", name, f"a channel present in the input (needed for {needed_for})")
-    return channels[name]
-
-
 def _triad(channels, prefix: str, unit: str, needed_for: str, cfc: int | None) -> tuple[np.ndarray, np.ndarray]:
     chans = [_require(channels, f"{prefix}_{ax}", needed_for) for ax in _AXES]
     for ch in chans:
-        if ch.unit != unit:
-            raise InputError(f"{ch.name}.unit", ch.unit, f"{unit!r} (SI; convert at the reader)")
+        _check_unit(ch, unit)
     t0 = chans[0].time
-    for ch in chans[1:]:
-        if ch.time.shape != t0.shape or not np.array_equal(ch.time, t0):
-            raise InputError(f"{ch.name}.time", repr(ch), f"the same time base as {chans[0].name}")
-    if cfc is not None:
-        chans = [filter_channel(ch, cfc) for ch in chans]
+    chans = _one_time_base(chans, cfc)
     return t0, np.column_stack([ch.values for ch in chans])
 
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..signals.channel import Channel
-from ..signals.filters import filter_channel
+from .limbs import _check_unit, _one_time_base, _require, _require_finite
 
 __all__ = [
     "NECK_CFC",
@@ -38,26 +38,21 @@ NECK_CFC = 600
 
 @dataclass(frozen=True)
 class NijLimits:
-    """Nij critical intercepts and axial peak limits of one dummy size.
+    """Nij critical intercepts and axial peak limits of one dummy size."""
 
-    Attributes
-    ----------
-    dummy : str
-        Dummy size label.
-    tension_intercept, compression_intercept : float
-        Axial force intercepts F_int, N.
-    flexion_intercept, extension_intercept : float
-        Moment intercepts M_int, N m.
-    tension_peak, compression_peak : float
-        Axial force peak limits F_peak, N (used by the six-region scheme, seed Eq 4.7).
-    """
-
+    #: Dummy size label.
     dummy: str
+    #: Tension force intercept F_int, N.
     tension_intercept: float
+    #: Compression force intercept F_int, N.
     compression_intercept: float
+    #: Flexion moment intercept M_int, N m.
     flexion_intercept: float
+    #: Extension moment intercept M_int, N m.
     extension_intercept: float
+    #: Tension peak limit F_peak, N (used by the six-region scheme, seed Eq 4.7).
     tension_peak: float
+    #: Compression peak limit F_peak, N (used by the six-region scheme, seed Eq 4.7).
     compression_peak: float
 
 
@@ -90,30 +85,26 @@ CONDYLE_OFFSET_M: Mapping[str, float] = {"50M": 0.01778}
 
 @dataclass(frozen=True)
 class NijResult:
-    """Nij over a record.
+    """Nij over a record."""
 
-    Attributes
-    ----------
-    value : float
-        Six-region Nij (seed Eq 4.6/4.7): max over time of
-        ``max(|F|/F_int + |M|/M_int, |F|/F_peak)``; the stable metric ``Nij``.
-    standard : float
-        Standard Nij (Eppinger 2000): max(NTF, NTE, NCF, NCE).
-    ntf, nte, ncf, nce : float
-        Max over time of ``|F|/F_int + |M|/M_int`` within each load quadrant (0 if never entered).
-    index : int
-        Sample index at which ``value`` occurs.
-    dummy : str
-        Dummy size whose limits were used.
-    """
-
+    #: Six-region Nij (seed Eq 4.6/4.7): max over time of ``max(|F|/F_int + |M|/M_int,
+    #: |F|/F_peak)``; the stable metric ``Nij``.
     value: float
+    #: Standard Nij (Eppinger 2000): max(NTF, NTE, NCF, NCE).
     standard: float
+    #: Max over time of ``|F|/F_int + |M|/M_int`` in the tension-flexion quadrant (0 if never
+    #: entered); likewise ``nte`` (tension-extension), ``ncf`` (compression-flexion) and ``nce``
+    #: (compression-extension).
     ntf: float
+    #: Tension-extension quadrant, as ``ntf``.
     nte: float
+    #: Compression-flexion quadrant, as ``ntf``.
     ncf: float
+    #: Compression-extension quadrant, as ``ntf``.
     nce: float
+    #: Sample index at which ``value`` occurs.
     index: int
+    #: Dummy size whose limits were used.
     dummy: str
 
 
@@ -131,11 +122,7 @@ def _as_load(values, field: str, unit: str, n: int | None = None) -> np.ndarray:
     if v.ndim != 1 or v.size < 1 or (n is not None and v.size != n):
         want = f"({n},)" if n is not None else "(n,), n >= 1"
         raise InputError(field, f"shape {v.shape}", f"a 1-D array of shape {want} in {unit}")
-    bad = ~np.isfinite(v)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{field}[{i}]", float(v[i]), f"finite numbers ({unit})")
-    return v
+    return _require_finite(v, field, f"finite numbers ({unit})")
 
 
 def _limits(dummy) -> NijLimits:
@@ -272,16 +259,9 @@ def neck_peaks(force_x, force_y, force_z) -> NeckPeaks:
     )
 
 
-def _require(channels: Mapping[str, Channel], name: str, unit: str, needed_for: str) -> Channel:
-    require = getattr(channels, "require", None)
-    if require is not None:
-        ch = require(name, needed_for=needed_for)
-    elif name in channels:
-        ch = channels[name]
-    else:
-        raise InputError("channel", name, f"a channel present in the input (needed for {needed_for})")
-    if ch.unit != unit:
-        raise InputError(f"{ch.name}.unit", ch.unit, f"{unit!r} (SI; convert at the reader)")
+def _require_unit(channels: Mapping[str, Channel], name: str, unit: str, needed_for: str) -> Channel:
+    ch = _require(channels, name, needed_for)
+    _check_unit(ch, unit)
     return ch
 
 
@@ -314,17 +294,12 @@ def neck_from_channels(
     lim = _limits(dummy)
     need = "Nij and neck force peaks"
     chans = [
-        _require(channels, "upper_neck_force_x", "N", need),
-        _require(channels, "upper_neck_force_y", "N", need),
-        _require(channels, "upper_neck_force_z", "N", need),
-        _require(channels, "upper_neck_moment_y", "N m", need),
+        _require_unit(channels, "upper_neck_force_x", "N", need),
+        _require_unit(channels, "upper_neck_force_y", "N", need),
+        _require_unit(channels, "upper_neck_force_z", "N", need),
+        _require_unit(channels, "upper_neck_moment_y", "N m", need),
     ]
-    t0 = chans[0].time
-    for ch in chans[1:]:
-        if ch.time.shape != t0.shape or not np.array_equal(ch.time, t0):
-            raise InputError(f"{ch.name}.time", repr(ch), f"the same time base as {chans[0].name}")
-    if cfc is not None:
-        chans = [filter_channel(ch, cfc) for ch in chans]
+    chans = _one_time_base(chans, cfc)
     fx, fy, fz, my = (ch.values for ch in chans)
     offset = None
     if condyle_correction:
