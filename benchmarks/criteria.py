@@ -1,6 +1,6 @@
 """Benchmark: HIC15 + HIC36 on a 10 kHz, 300 ms record, against the plain double-loop reference.
 
-Run ``python benchmarks/criteria.py [--repeats 51] [--quick]``. Prints the median time of the vectorised
+Run ``python benchmarks/criteria.py [--repeats 51] [--quick]``. Prints the median time of the vectorized
 :func:`pedsafe.criteria.head.hic_windows` (both windows in one pass) and of the plain Python
 double loop :func:`pedsafe.criteria.head.hic_bruteforce` (run once per window on the same record),
 and their ratio. Both are timed in this process with ``time.perf_counter``; the values they
@@ -44,7 +44,7 @@ def _median_time(fn, repeats: int) -> float:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeats", type=int, default=51, help="repeats of the vectorised HIC (median)")
+    p.add_argument("--repeats", type=int, default=51, help="repeats of the vectorized HIC (median)")
     p.add_argument("--reference-repeats", type=int, default=1, help="repeats of the double loop")
     p.add_argument("--quick", action="store_true", help="tiny sizes (CI): checks that it runs and what it reports, not its timings")
     args = p.parse_args(argv)
@@ -63,9 +63,9 @@ def main(argv=None) -> int:
     for rf, rs in zip(r_fast, r_slow, strict=True):
         print(f"  HIC{rf.window * 1e3:.0f} = {rf.value:.4f} [{rf.t1 * 1e3:.2f}, {rf.t2 * 1e3:.2f}] ms"
               f"  (double loop {rs.value:.4f}, rel diff {abs(rf.value - rs.value) / rs.value:.1e})")
-    print(f"vectorised hic_windows, HIC15 + HIC36: {fast * 1e3:.3f} ms (median of {args.repeats})")
+    print(f"vectorized hic_windows, HIC15 + HIC36: {fast * 1e3:.3f} ms (median of {args.repeats})")
     print(f"plain double loop, HIC15 + HIC36:      {slow * 1e3:.1f} ms (median of {args.reference_repeats})")
-    print(f"ratio (double loop / vectorised):      {slow / fast:.0f}x")
+    print(f"ratio (double loop / vectorized):      {slow / fast:.0f}x")
     return 0
 
 

@@ -169,8 +169,8 @@ def main(argv=None) -> int:
     t_ref = (time.perf_counter() - t0) * m / n_ref
     vec = estimate_from_risks(typical[0], samples=m, seed=0, remaining_years=REMAINING_YEARS)
     print(f"per-sample Python reference: {n_ref} samples scaled to {m}: {t_ref:8.2f} s")
-    print(f"speed-up of the vectorised call over the reference: {t_ref / one['typical']:8.0f} x")
-    print(f"reference vs vectorised means (M_ref = {n_ref}): "
+    print(f"speed-up of the vectorized call over the reference: {t_ref / one['typical']:8.0f} x")
+    print(f"reference vs vectorized means (M_ref = {n_ref}): "
           + ", ".join(f"{k} {ref[k]:.3f} / {getattr(vec, k):.3f}" for k in ("NISS", "WBFCI", "LYLC")))
     print("targets: one design <= 20 ms, 500 x 50,000 <= 15 s (single core)")
     return 0

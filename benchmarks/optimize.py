@@ -10,7 +10,7 @@ Usage::
 ``--quick`` (CI): 1 worker, 20 evaluations, M = 1000, re-scoring M = 2000.
 
 With ``--simulator synthetic`` (default; the test double, instant) it measures what the
-optimisation machinery costs around the simulator -- pymoo's ask and tell, dispatch to the
+optimization machinery costs around the simulator -- pymoo's ask and tell, dispatch to the
 workers, ledger commits, Monte Carlo scoring with common random numbers, re-scoring the final
 designs and the outputs -- for
 
@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pedsafe.optimize import Algorithm, DesignProblem, Termination, run_optimisation
+from pedsafe.optimize import Algorithm, DesignProblem, Termination, run_optimization
 from pedsafe.study import LocalExecutor, resolve_simulator
 
 #: Sizes of ``--quick`` (CI: seconds; its timings are not a measurement).
@@ -42,7 +42,7 @@ def _one(path: Path, problem: DesignProblem, algorithm: Algorithm, evaluations: 
     sim = resolve_simulator(simulator, args.seed)
     with LocalExecutor(args.workers, "processes") as ex:
         t = time.perf_counter()
-        r = run_optimisation(path, problem, algorithm=algorithm, termination=Termination(max_evaluations=evaluations),
+        r = run_optimization(path, problem, algorithm=algorithm, termination=Termination(max_evaluations=evaluations),
                              seed=args.seed, simulator=sim, loss_samples=args.samples,
                              rescore_samples=args.rescore_samples, executor=ex)
         wall = time.perf_counter() - t

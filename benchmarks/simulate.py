@@ -30,7 +30,7 @@ QUICK = {"repeats": 1, "reference_window_ms": 5.0}
 #: MuJoCo stage timers reported by the profile, with their labels.
 STAGES = (("mjTIMER_STEP", "whole step"),
           ("mjTIMER_POSITION", "position: kinematics, inertia, collision, constraint rows"),
-          ("mjTIMER_POS_INERTIA", "  of which composite inertia and its factorisation"),
+          ("mjTIMER_POS_INERTIA", "  of which composite inertia and its factorization"),
           ("mjTIMER_VELOCITY", "velocity: passive forces, Coriolis"),
           ("mjTIMER_ACTUATION", "actuation"),
           ("mjTIMER_CONSTRAINT", "constraint solver (ground contact, joint limits)"),

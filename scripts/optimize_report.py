@@ -1,4 +1,4 @@
-"""Regenerate ``docs/validation/optimization.md``: optimised front ends vs the best DOE design.
+"""Regenerate ``docs/validation/optimization.md``: optimized front ends vs the best DOE design.
 
 Usage (the full run; about 15 minutes on 2 cores with 2 workers at the measured run cost)::
 
@@ -14,8 +14,8 @@ On the real problem of :mod:`pedsafe.optimize` (``pedsafe.impact.simulate_run`` 
    both speeds, the seed's end times, loss seed ``--seed`` and ``--samples`` virtual pedestrians);
 2. CMA-ES for the fatality-optimal (LYLF), disability-optimal (LYLD) and combined-optimal (LYLC)
    designs, and NSGA-II for the LYLF-vs-LYLD Pareto front, ``--budget`` design evaluations each
-   (``pedsafe.optimize.run_optimisation``; the same loss seed and samples as the study, so the
-   optimiser's objective is the study's loss: common random numbers). CMA-ES starts at the best
+   (``pedsafe.optimize.run_optimization``; the same loss seed and samples as the study, so the
+   optimizer's objective is the study's loss: common random numbers). CMA-ES starts at the best
    DOE design of its objective (``--start doe``, default) or at the centre of the box;
 3. the final designs re-scored with ``--rescore-samples`` virtual pedestrians on the independent
    seed ``seed + 1``, each compared with the best DOE design of the same objective, re-simulated
@@ -24,7 +24,7 @@ On the real problem of :mod:`pedsafe.optimize` (``pedsafe.impact.simulate_run`` 
 4. the page, a Pareto plot and a convergence plot, with wall time and evaluation counts per run.
 
 Resumable like a study: every run lives in its own directory under ``--work`` (the study's and
-the optimisation's ledgers); run the same command again after an interruption and it continues
+the optimization's ledgers); run the same command again after an interruption and it continues
 (finished runs are answered from the ledgers). Wall times are summed over invocations
 (``--work/timings.json``).
 """
@@ -44,7 +44,7 @@ import numpy as np
 from pedsafe import __version__
 from pedsafe.cli.study import parse_end_times
 from pedsafe.errors import InputError
-from pedsafe.optimize import Algorithm, DesignProblem, Termination, run_optimisation
+from pedsafe.optimize import Algorithm, DesignProblem, Termination, run_optimization
 from pedsafe.optimize.algorithms import DEFAULT_POP_SIZE
 from pedsafe.optimize.run import doe_candidates
 from pedsafe.optimize.warmstart import start_point, start_population
@@ -59,12 +59,12 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Defaults of the full run, sized for about 15 min on 2 cores with 2 workers. Measured on the
 #: shared 2-core development machine: `--doe 10 --budget 13` (184 MuJoCo runs at the seed's end
 #: times, with re-scoring and the DOE comparisons) took 82 s, 0.45 s of wall time per run. The
-#: defaults make 200 DOE runs + 2 x (3 x 170 + 160) optimisation runs (CMA-ES stops at the first
+#: defaults make 200 DOE runs + 2 x (3 x 170 + 160) optimization runs (CMA-ES stops at the first
 #: generation past the budget: 1 + 13 x 13 = 170; NSGA-II 4 x 40 = 160) ~ 1540 runs ~ 12 min.
 DEFAULT_DOE = 100
 DEFAULT_BUDGET = 160
 DEFAULT_WORKERS = 2
-#: The four optimisation runs: (directory, objective, algorithm).
+#: The four optimization runs: (directory, objective, algorithm).
 RUNS = (("fatality", "LYLF", "cmaes"), ("disability", "LYLD", "cmaes"), ("combined", "LYLC", "cmaes"),
         ("pareto", "pareto", "nsga2"))
 #: Metrics shown per optimum (the key metrics of the seed's chapter 9: HIC, UBrIC, femur / tibia moments, knee angle).
@@ -88,7 +88,7 @@ def run_doe(work: Path, args, executor) -> dict:
 
 
 def run_one(work: Path, name: str, objective: str, algorithm: str, args, executor):
-    """Step 2-3 for one run: optimise, re-score the optima, compare with the DOE (resumable)."""
+    """Step 2-3 for one run: optimize, re-score the optima, compare with the DOE (resumable)."""
     problem = DesignProblem(objective, speeds_kph=tuple(args.end_times), weights=args.weights)
     x0 = start_point(work / "doe", problem, args.simulator) if (algorithm == "cmaes" and args.start == "doe") else None
     initial = None
@@ -96,7 +96,7 @@ def run_one(work: Path, name: str, objective: str, algorithm: str, args, executo
         initial = start_population(work / "doe", problem, args.simulator, args.pop_size or DEFAULT_POP_SIZE)
     algo = Algorithm(algorithm, pop_size=args.pop_size, x0=x0, initial=initial)
     t = time.perf_counter()
-    r = run_optimisation(work / name, problem, algorithm=algo, termination=Termination(max_evaluations=args.budget),
+    r = run_optimization(work / name, problem, algorithm=algo, termination=Termination(max_evaluations=args.budget),
                          seed=args.seed, simulator=args.simulator, end_times_s=args.end_times,
                          loss_samples=args.samples, rescore_samples=args.rescore_samples, executor=executor,
                          compare_study=work / "doe")  # fmt: skip
@@ -148,7 +148,7 @@ def pareto_plot(work: Path, results: dict, problem: DesignProblem, simulator: st
     ax.plot([], [], "o", ms=10, mfc="none", color="tab:gray", label="best DOE designs (re-scored)")
     ax.set_xlabel("LYLF, years (exposure-weighted 25 : 40 km/h = 4 : 1)")
     ax.set_ylabel("LYLD, years")
-    ax.set_title("Optimised front ends vs the DOE" + ("  [TEST DOUBLE simulator]" if simulator == "synthetic" else ""))
+    ax.set_title("Optimized front ends vs the DOE" + ("  [TEST DOUBLE simulator]" if simulator == "synthetic" else ""))
     ax.legend(fontsize=6.5, loc="best")
     fig.tight_layout()
     return fig
@@ -174,7 +174,7 @@ def convergence_plot(work: Path, results: dict, problem: DesignProblem, simulato
         ax.set_title(f"{obj} (CMA-ES)", fontsize=9)
         ax.set_xlabel("evaluation")
         if k == 0:
-            ax.set_ylabel("objective, years (optimisation scoring)")
+            ax.set_ylabel("objective, years (optimization scoring)")
             ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
@@ -196,7 +196,7 @@ def write_page(page: Path, work: Path, args, doe_summary: dict, runs: dict, figu
     """The markdown of ``optimization.md`` (also written to ``page``)."""
     sp = design_space()
     lines = [
-        "# Optimised front ends vs the DOE",
+        "# Optimized front ends vs the DOE",
         "",
         f"Generated by `{command}` on {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')} "
         f"(pedsafe {__version__}, commit {git_commit(ROOT)}, {os.cpu_count()} CPUs, {args.workers} workers). "
@@ -210,13 +210,13 @@ def write_page(page: Path, work: Path, args, doe_summary: dict, runs: dict, figu
     lines += [
         "## Setup",
         "",
-        f"- Problem: `pedsafe.optimize.DesignProblem` over the 21 normalised variables of seed Table 9.1, "
+        f"- Problem: `pedsafe.optimize.DesignProblem` over the 21 normalized variables of seed Table 9.1, "
         f"simulated with `{args.simulator}`{' (`pedsafe.impact.simulate_run`)' if args.simulator == 'mujoco' else ''} "
         f"at {speeds} km/h (end times {ends}), losses exposure-weighted "
         + ":".join(f"{w:g}" for w in args.weights) + " (seed §9.3).",
         f"- DOE: a study (`pedsafe study run`), {args.doe} Latin hypercube designs, seed {args.seed}, "
         f"{args.samples:,} virtual pedestrians per run.",
-        "- Optimisations: CMA-ES (pymoo) for LYLF, LYLD and LYLC, started at "
+        "- Optimizations: CMA-ES (pymoo) for LYLF, LYLD and LYLC, started at "
         + ("the best DOE design of the same objective" if args.start == "doe" else "the centre of the box")
         + ", sigma 0.2; NSGA-II for LYLF vs LYLD"
         + (", its first population the DOE designs first in non-dominated order of (LYLF, LYLD) (their runs "
@@ -224,7 +224,7 @@ def write_page(page: Path, work: Path, args, doe_summary: dict, runs: dict, figu
         + f"; population {args.pop_size or 'pymoo default (CMA-ES 4 + 3 ln 21 = 13, NSGA-II 40)'}; "
         f"budget {args.budget} design evaluations each (checked after each generation, so a run may exceed it by "
         "up to one population). Scored with the study's loss seed and samples (common random numbers: the "
-        "optimiser's objective of a DOE design is the study's loss of it).",
+        "optimizer's objective of a DOE design is the study's loss of it).",
         f"- Final designs re-scored with {args.rescore_samples:,} virtual pedestrians on the independent seed "
         f"{args.seed + 1}; each compared with the best DOE design of the same objective (by the study's scoring), "
         "re-simulated and re-scored on the same seed. Exposure-weighted se = sum_s w_s se_s (an upper bound); "
@@ -294,13 +294,13 @@ def write_page(page: Path, work: Path, args, doe_summary: dict, runs: dict, figu
     lines += ["", "Design files (`pedsafe simulate --design FILE`): " + ", ".join(links) + ".", ""]
     lines += ["## Figures", "", f"![Pareto plot]({_rel(figures['pareto'], page)})", "",
               "LYLF vs LYLD, exposure-weighted: DOE designs (x, the study's scoring), NSGA-II evaluations and their "
-              "non-dominated set (optimisation scoring), every optimum re-scored with ±1 se, and the best DOE designs "
+              "non-dominated set (optimization scoring), every optimum re-scored with ±1 se, and the best DOE designs "
               "re-scored (open markers).", "",
               f"![Convergence]({_rel(figures['convergence'], page)})", "",
-              "Best objective so far per evaluation of the CMA-ES runs vs the best DOE design (both on the optimisation's "
+              "Best objective so far per evaluation of the CMA-ES runs vs the best DOE design (both on the optimization's "
               "scoring, which is the study's).", ""]  # fmt: skip
     lines += ["## Reading the result", "",
-              "- The optimiser selects on one sample of virtual pedestrians (common random numbers); the re-scored numbers "
+              "- The optimizer selects on one sample of virtual pedestrians (common random numbers); the re-scored numbers "
               "on an independent sample carry no selection bias, and the verdicts above rest on them.",
               "- The budgets are small next to the 21-variable space; a `no` verdict means the search did not find a "
               "better design within the budget, not that none exists. Rerun with a larger `--budget` (resumable: the "
@@ -318,10 +318,10 @@ def write_page(page: Path, work: Path, args, doe_summary: dict, runs: dict, figu
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--doe", type=int, default=DEFAULT_DOE, help="DOE designs (study of #5)")
-    ap.add_argument("--budget", type=int, default=DEFAULT_BUDGET, help="design evaluations per optimisation")
+    ap.add_argument("--budget", type=int, default=DEFAULT_BUDGET, help="design evaluations per optimization")
     ap.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--samples", type=int, default=50_000, help="virtual pedestrians per run (DOE and optimisation)")
+    ap.add_argument("--samples", type=int, default=50_000, help="virtual pedestrians per run (DOE and optimization)")
     ap.add_argument("--rescore-samples", type=int, default=200_000)
     ap.add_argument("--start", choices=("doe", "centre"), default="doe",
                     help="doe: CMA-ES starts at the best DOE design, NSGA-II from the DOE's best front; centre: box centre / random")

@@ -213,7 +213,7 @@ class Case:
         return tuple(n - 1 for n in self.sizes)
 
     def search(self, score, starts, sweeps=3):
-        """Coordinate search maximising ``score(loss)`` over the grid from each start."""
+        """Coordinate search maximizing ``score(loss)`` over the grid from each start."""
         best_idx, best = None, -math.inf
         for start in starts:
             idx, val = list(start), score(self.loss(start))

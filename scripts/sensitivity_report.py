@@ -8,14 +8,14 @@ Usage (the full run; about 10 minutes on 2 cores with 2 workers at the measured 
         [--work out/sensitivity_report] [--page docs/validation/sensitivity.md]
         [--figures docs/validation/figures]
 
-Issue #7, "Global sensitivity", over the 21 normalised design variables of seed Table 9.1
+Issue #7, "Global sensitivity", over the 21 normalized design variables of seed Table 9.1
 (:func:`pedsafe.sensitivity.design_problem`), in order:
 
 1. **Direct** Sobol' on the simulator: one Saltelli sample of ``--n`` base rows
    (:func:`pedsafe.sensitivity.sample`, N (D + 2) = 23 N rows, first-order and total indices, no
    second order), each row run at 25 and 40 km/h as a resumable study
    (:class:`pedsafe.sensitivity.StudyEvaluator`). Outputs: LYLC, LYLF and LYLD exposure-weighted
-   25 : 40 km/h = 4 : 1 (``pedsafe.study.analysis.EXPOSURE_WEIGHTS``, seed §9.3, normalised
+   25 : 40 km/h = 4 : 1 (``pedsafe.study.analysis.EXPOSURE_WEIGHTS``, seed §9.3, normalized
    weights) and, at 40 km/h, LYLC and the key metrics (HIC15, UBrIC_CSDM, femur / tibia maximum
    bending moment, knee bending angle). Indices with bootstrap intervals
    (:func:`pedsafe.sensitivity.analyze`); a base row with a failed run (or a missing metric) is
@@ -29,7 +29,7 @@ Issue #7, "Global sensitivity", over the 21 normalised design variables of seed 
    with their R^2. The surrogate is also checked on the direct rows (designs it never saw).
 3. **Comparison** with the stepwise regression of #5 (:func:`pedsafe.study.regression.stepwise_lm`,
    MATLAB ``stepwiselm`` defaults) of each output on the same DOE
-   (:func:`pedsafe.sensitivity.compare_with_regression`), plus the regression's standardised
+   (:func:`pedsafe.sensitivity.compare_with_regression`), plus the regression's standardized
    slope at the centre of the box.
 4. The page, three figures, wall time and evaluation counts per part.
 
@@ -329,10 +329,10 @@ def _wide(result: SobolResult, key: str) -> list[str]:
 
 
 def _comparison_table(output: str, cmp: pd.DataFrame, label: str) -> list[str]:
-    """Per variable: S1, ST, Sobol' rank, the regression's terms, ST, rank, standardised slope."""
+    """Per variable: S1, ST, Sobol' rank, the regression's terms, ST, rank, standardized slope."""
     sym = variable_symbols()
     lines = [f"Per variable, {output} ({label} Sobol' indices), sorted by Sobol' rank:", "",
-             "| variable | S1 | ST ± half-width | Sobol' rank | regression terms | regression ST | regression rank | standardised slope | agree |",
+             "| variable | S1 | ST ± half-width | Sobol' rank | regression terms | regression ST | regression rank | standardized slope | agree |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
     for v, r in cmp.iterrows():
         rank = str(r["regression_rank"]) if r["regression_influential"] else "-"
@@ -365,12 +365,12 @@ def write_page(page: Path, work: Path, args, parts: dict, figures: dict, command
     lines += [
         "## Setup",
         "",
-        f"- Problem: the {d} normalised design variables of seed Table 9.1 (`design_problem()`), independent "
+        f"- Problem: the {d} normalized design variables of seed Table 9.1 (`design_problem()`), independent "
         "and uniform on [0, 1]; simulator "
         + ("MuJoCo (`pedsafe.impact.simulate_run`)" if args.simulator == "mujoco" else f"`{args.simulator}`")
         + f", end times {ends}; losses by the study's Monte Carlo ({args.samples:,} virtual pedestrians per run, "
         f"seed {args.seed}, common random numbers).",
-        f"- Outputs: LYLC, LYLF, LYLD exposure-weighted 25 : 40 km/h = {wts} (normalised weights, seed §9.3, "
+        f"- Outputs: LYLC, LYLF, LYLD exposure-weighted 25 : 40 km/h = {wts} (normalized weights, seed §9.3, "
         "`pedsafe.study.analysis.EXPOSURE_WEIGHTS`); at 40 km/h LYLC and the key metrics "
         + ", ".join(KEY_METRICS) + " (SI: "
         + "; ".join(f"{k} {v}" for k, v in OUTPUT_UNITS.items() if k in KEY_METRICS) + ").",
@@ -519,7 +519,7 @@ def write_page(page: Path, work: Path, args, parts: dict, figures: dict, command
               "v1..v21, PEnter 0.05, PRemove 0.10; the study report fits LYLC per speed, Tables 9.4 / 9.5). "
               "`compare_with_regression` sets the direct Sobol' indices beside the regression: its terms, the total "
               "index of the fitted regression polynomial itself (closed form on uniform inputs, so both are on the "
-              "variance scale), whether the variable is in the model; and the standardised slope at the centre of "
+              "variance scale), whether the variable is in the model; and the standardized slope at the centre of "
               "the box, b_i sd(u_i) / sd(y) with b_i = a_i + (1/2) sum_j A_ij. A variable *agrees* when both call it "
               f"influential (Sobol': ST - half-width > {INFLUENTIAL_ST:g}; regression: in the model) or neither does.", "",
               "| output | model terms | R^2 (in sample) | Sobol'-influential | in the regression | both | agree (of 21) | Spearman(ST, regression ST) | top Sobol' / regression |",
@@ -612,7 +612,7 @@ def parse_args(argv=None):
     return args
 
 
-def analyse(work: Path, args, smp: SobolSample, rng, per_speed: dict, doe: Path) -> dict:
+def analyze(work: Path, args, smp: SobolSample, rng, per_speed: dict, doe: Path) -> dict:
     """Steps 1b-3 on finished studies: the numbers of the page (no simulator runs)."""
     times = {}
     t = time.perf_counter()
@@ -674,7 +674,7 @@ def main(argv=None) -> int:
               f"{', '.join(str(p) for p in studies if not _complete(p))}. "
               "Run the same command again to continue; no page written.", flush=True)
         return 0
-    parts = analyse(work, args, smp, rng, per_speed, doe)
+    parts = analyze(work, args, smp, rng, per_speed, doe)
     parts["failures"] = {f"direct_{v:g}kph": failures(_direct_path(work, v)) for v in sorted(args.end_times)}
     parts["failures"]["doe"] = failures(doe)
     save_tables(work, parts)

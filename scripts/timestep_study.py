@@ -60,7 +60,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     made_with = provenance(simulator_settings()).markdown()  # before anything is written
     rng = np.random.default_rng(args.seed)
-    designs = [baseline()] + [VehicleDesign.from_normalised(rng.random(N_VARIABLES))
+    designs = [baseline()] + [VehicleDesign.from_normalized(rng.random(N_VARIABLES))
                               for _ in range(args.designs - 1)]
     hic = np.full((len(STEPS_S), len(designs)), math.nan)
     step_s = np.zeros_like(hic)

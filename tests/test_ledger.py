@@ -1,4 +1,4 @@
-"""The ledger base of the study, optimisation and population stores (pedsafe.ledger)."""
+"""The ledger base of the study, optimization and population stores (pedsafe.ledger)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import pytest
 from pedsafe import ledger
 from pedsafe.errors import InputError, StorageError
 from pedsafe.ledger import Ledger, LedgerLockedError, PlanLedger, design_key
-from pedsafe.optimize.store import OptimisationStore
+from pedsafe.optimize.store import OptimizationStore
 from pedsafe.population.store import PopulationStore
 from pedsafe.study import StudyLockedError
 from pedsafe.study.store import StudyConfig, create_study
@@ -39,7 +39,7 @@ def test_the_three_ledgers_keep_their_on_disk_schema(tmp_path):
     # ledger must be the same, so directories made by earlier versions open and resume
     create_study(tmp_path / "s", StudyConfig(n_designs=2, speeds_kph=(40.0,), end_times_s=(0.2,), seed=1,
                                              simulator="synthetic", loss_samples=10)).close()
-    OptimisationStore(tmp_path / "o", {}).close()
+    OptimizationStore(tmp_path / "o", {}).close()
     PopulationStore(tmp_path / "p", {}).close()
     assert _schema_digest(tmp_path / "s" / "ledger.sqlite") == "fcce1d60ce572d59498a6725d80ea461541400aebc84932efcae6786f487c1a2"
     assert _schema_digest(tmp_path / "o" / "ledger.sqlite") == "6f871428c903f868150a643789c68a9f41be2a9bde095ef249da17bf54f958d6"
@@ -104,7 +104,7 @@ def test_a_lock_in_a_read_only_folder_is_a_storage_error(tmp_path):
 
 def test_the_stores_raise_the_study_lock_error(tmp_path):
     assert issubclass(StudyLockedError, LedgerLockedError)
-    for store in (OptimisationStore(tmp_path / "o", {}), PopulationStore(tmp_path / "p", {})):
+    for store in (OptimizationStore(tmp_path / "o", {}), PopulationStore(tmp_path / "p", {})):
         with store.lock(), pytest.raises(StudyLockedError, match=f"{store.kind} .* is being run"), store.lock():
             pass  # pragma: no cover
         store.close()

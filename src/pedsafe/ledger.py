@@ -1,6 +1,6 @@
 """The SQLite ledger of a resumable store: connection, transactions, lock, tables, plan file.
 
-The study (:mod:`pedsafe.study.store`), optimisation (:mod:`pedsafe.optimize.store`) and
+The study (:mod:`pedsafe.study.store`), optimization (:mod:`pedsafe.optimize.store`) and
 population (:mod:`pedsafe.population.store`) stores each keep their records in
 ``DIR/ledger.sqlite`` and hold ``DIR/.lock`` while running. This module is what they share:
 
@@ -9,7 +9,7 @@ population (:mod:`pedsafe.population.store`) stores each keep their records in
   :meth:`Ledger.tables`, the exclusive directory lock, ``close`` and the ``with`` form.
 - :class:`PlanLedger`: a :class:`Ledger` whose directory also holds a JSON plan (checked key by
   key on resume) and whose designs table grows, keyed by the exact bytes of each design
-  (:func:`design_key`): the optimisation and population stores.
+  (:func:`design_key`): the optimization and population stores.
 - The SQL they write alike: the designs table (:func:`designs_table_ddl`), the per-speed runs
   table (:data:`RUNS_TABLE_DDL`, :func:`insert_run`) and row inserts (:func:`insert_rows`).
 
@@ -89,7 +89,7 @@ LOCK_FILE = ".lock"
 #: Seconds a writer waits for a lock held by a reader before giving up (sqlite3 ``timeout``).
 BUSY_TIMEOUT_S = 30.0
 
-#: One row per (design, speed) run; the same table in studies and optimisations.
+#: One row per (design, speed) run; the same table in studies and optimizations.
 RUNS_TABLE_DDL = (
     "CREATE TABLE IF NOT EXISTS runs (design_id INTEGER NOT NULL REFERENCES designs(design_id), "
     "speed_kph REAL NOT NULL, status TEXT NOT NULL CHECK (status IN ('ok', 'failed')), "
@@ -198,18 +198,18 @@ def shared_lock(path) -> int | bool | None:
 
 # -- tables ------------------------------------------------------------------------------------------
 def design_key(u) -> str:
-    """Ledger key of a normalised design: SHA-256 of its float64 values (little-endian)."""
+    """Ledger key of a normalized design: SHA-256 of its float64 values (little-endian)."""
     arr = np.ascontiguousarray(np.asarray(u, dtype="<f8"))
     return hashlib.sha256(arr.tobytes()).hexdigest()
 
 
 def design_columns(n: int) -> list[str]:
-    """Names of the normalised (``u_1`` .. ``u_n``) then SI (``x_1`` .. ``x_n``) design columns."""
+    """Names of the normalized (``u_1`` .. ``u_n``) then SI (``x_1`` .. ``x_n``) design columns."""
     return [f"u_{i}" for i in range(1, n + 1)] + [f"x_{i}" for i in range(1, n + 1)]
 
 
 def design_columns_ddl(n: int) -> tuple[str, str]:
-    """Column definitions of the normalised (``u_i``) and SI (``x_i``) design variables."""
+    """Column definitions of the normalized (``u_i``) and SI (``x_i``) design variables."""
     ucols = ", ".join(f"u_{i} REAL NOT NULL" for i in range(1, n + 1))
     xcols = ", ".join(f"x_{i} REAL NOT NULL" for i in range(1, n + 1))
     return ucols, xcols
@@ -217,7 +217,7 @@ def design_columns_ddl(n: int) -> tuple[str, str]:
 
 def designs_table_ddl(n: int, *, keyed: bool) -> str:
     """``CREATE TABLE designs``: ``design_id``, with ``keyed`` a unique ``key`` (:func:`design_key`),
-    then the ``n`` normalised and ``n`` SI values."""
+    then the ``n`` normalized and ``n`` SI values."""
     ucols, xcols = design_columns_ddl(n)
     key = "key TEXT UNIQUE NOT NULL, " if keyed else ""
     return f"CREATE TABLE IF NOT EXISTS designs (design_id INTEGER PRIMARY KEY, {key}{ucols}, {xcols})"
@@ -260,7 +260,7 @@ class Ledger:
     path : pathlib.Path
         The store directory.
     kind : str
-        What the directory holds, for messages (e.g. ``"optimisation"``).
+        What the directory holds, for messages (e.g. ``"optimization"``).
     locked_error : type
         The exception :meth:`lock` raises when another process holds the lock.
     """
@@ -409,7 +409,7 @@ class PlanLedger(Ledger):
         return (designs_table_ddl(len(self.space()), keyed=True),)
 
     def design_ids(self, U) -> np.ndarray:
-        """Ids of normalised designs ``U`` (n, n_variables), inserting new ones in one transaction."""
+        """Ids of normalized designs ``U`` (n, n_variables), inserting new ones in one transaction."""
         U = np.atleast_2d(np.asarray(U, dtype=float))
         keys = [design_key(u) for u in U]
         known = self._known_ids(keys)

@@ -1,7 +1,7 @@
 """What made a number: pedsafe version, git commit, library versions, time step and solver.
 
 Every stored or generated result (``summary.json`` of ``pedsafe simulate``, the study's
-``study.json`` and ``summary.json``, the optimisation and population plans and summaries, the
+``study.json`` and ``summary.json``, the optimization and population plans and summaries, the
 reports under ``docs/``) records :func:`provenance`, so a number can be traced to the code and
 the numerical settings that produced it and re-made with the same versions
 (``requirements.lock``, README).

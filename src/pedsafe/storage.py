@@ -1,7 +1,7 @@
 """Storage faults as named errors, atomic file writes, output folders checked before work, and
 the memory available.
 
-Every store (study, optimisation, population) and every command that writes files goes through
+Every store (study, optimization, population) and every command that writes files goes through
 these helpers, so a damaged ledger, a read-only folder or a full disk ends in one
 :class:`~pedsafe.errors.StorageError` that names the file, says what is wrong and what to do,
 instead of a traceback after the work is done; and a file is either its old self or complete,

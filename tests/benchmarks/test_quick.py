@@ -2,7 +2,7 @@
 
 Each script is run as a subprocess, as a user runs it (``python benchmarks/NAME.py --quick``),
 on the pedsafe this test imports. The checks are on what the script reports: counts that follow
-from its sizes, cross-checks it prints (vectorised vs reference values), the memory bound of the
+from its sizes, cross-checks it prints (vectorized vs reference values), the memory bound of the
 CSV reader; never on speed (timings on a shared CI machine mean nothing).
 """
 
@@ -60,7 +60,7 @@ def test_criteria():
     out = _run("criteria")
     assert "median of 3" in out  # the quick size
     diffs = [float(d) for d in re.findall(r"rel diff ([0-9.e+-]+)\)", out)]
-    assert len(diffs) == 2 and max(diffs) < 1e-9  # vectorised HIC15/HIC36 = the double loop
+    assert len(diffs) == 2 and max(diffs) < 1e-9  # vectorized HIC15/HIC36 = the double loop
 
 
 def test_contact():
@@ -92,7 +92,7 @@ def test_loss():
     means = re.search(r"NISS ([0-9.]+) / ([0-9.]+), WBFCI ([0-9.]+) / ([0-9.]+), LYLC ([0-9.]+) / ([0-9.]+)", out)
     assert means, out
     ref_niss, vec_niss, _, _, ref_lylc, vec_lylc = map(float, means.groups())
-    # the per-sample reference (200 draws) and the vectorised estimate (2000) of the same design
+    # the per-sample reference (200 draws) and the vectorized estimate (2000) of the same design
     assert ref_niss == pytest.approx(vec_niss, rel=0.15) and ref_lylc == pytest.approx(vec_lylc, rel=0.25)
 
 

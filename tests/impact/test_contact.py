@@ -401,7 +401,7 @@ def _drop_rows(vc_list, m, nstep):
 
 @needs_c
 def test_callback_runs_in_mujoco_batch_two_threads_two_designs(models):
-    designs = [baseline(), VehicleDesign.from_normalised(np.full(21, 0.9))]
+    designs = [baseline(), VehicleDesign.from_normalized(np.full(21, 0.9))]
     vcs = [VehicleContact(dz, V40, [("head", "head")], front_x0=-1.05) for dz in designs]
     m = models.free_bodies(
         vcs[0].nuserdata, [("head", models.T.mjGEOM_SPHERE, [0.0825, 0, 0], [0, 0, 1.0], 4.5)]

@@ -66,7 +66,7 @@ def test_probability_of_death_is_one_half_at_intercept_over_slope():
     assert probability_of_death(MEREDITH_INTERCEPT / MEREDITH_SLOPE) == pytest.approx(0.5, abs=1e-12)
 
 
-def test_probability_of_death_closed_form_vectorised():
+def test_probability_of_death_closed_form_vectorized():
     x = np.array([0.0, 25.0, 75.0])
     expected = 1.0 / (1.0 + np.exp(4.746 - 0.0934 * x))
     np.testing.assert_allclose(probability_of_death(x), expected, rtol=1e-14)
@@ -95,7 +95,7 @@ def test_niss_any_ais6_is_75():
     assert niss([[6], [1]]).tolist() == [75, 1]
 
 
-def test_niss_vectorised_over_pedestrians():
+def test_niss_vectorized_over_pedestrians():
     sev = np.array([[0, 2, 3, 0, 1], [4, 4, 4, 4, 4], [1, 1, 1, 1, 1]])
     assert niss(sev).tolist() == [4 + 9 + 1, 48, 3]
 

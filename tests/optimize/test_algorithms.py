@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pedsafe.errors import InputError
-from pedsafe.optimize import Algorithm, DesignProblem, StopOptimisation, Termination, minimize
+from pedsafe.optimize import Algorithm, DesignProblem, StopOptimization, Termination, minimize
 
 N = 21
 #: Optimum of the shifted quadratic, inside the unit box.
@@ -117,7 +117,7 @@ def test_same_seed_same_trace_and_stop_returns_partial():
     def stopping(X):
         calls.append(len(X))
         if len(calls) > 3:
-            raise StopOptimisation
+            raise StopOptimization
         return _quadratic(X)
 
     t3 = minimize(stopping, np.zeros(N), np.ones(N), 1, seed=5, termination=term)

@@ -12,16 +12,16 @@ from pedsafe.loss import estimate_batch
 from pedsafe.optimize import (
     DesignProblem,
     Evaluator,
-    OptimisationStore,
+    OptimizationStore,
     Termination,
-    run_optimisation,
+    run_optimization,
 )
 from pedsafe.study import RunResult, SyntheticSimulator, open_study, run_study
 from pedsafe.vehicle import VehicleDesign, baseline, design_space
 
 SAMPLES = 2000
 RESCORE = 4000
-#: Optimum of the bowl simulator (normalised), inside the box.
+#: Optimum of the bowl simulator (normalized), inside the box.
 CENTRE = np.linspace(0.25, 0.75, 21)
 
 
@@ -39,7 +39,7 @@ class BowlSimulator:
         self.d2_max = float((np.maximum(CENTRE, 1 - CENTRE) ** 2).sum())
 
     def __call__(self, design, speed_kph, end_time_s):
-        d2 = float(((design.normalised - CENTRE) ** 2).sum())
+        d2 = float(((design.normalized - CENTRE) ** 2).sum())
         f = 0.4 + 1.6 * d2 / self.d2_max
         return RunResult("ok", "", {k: v * f for k, v in self.base.items()}, {})
 
@@ -58,11 +58,11 @@ class CountingSynthetic(SyntheticSimulator):
 def test_end_to_end_finds_the_known_optimum(tmp_path):
     p = DesignProblem("LYLC", speeds_kph=(40,))
     sim = BowlSimulator()
-    r = run_optimisation(tmp_path / "o", p, simulator=sim, termination=Termination(max_evaluations=300), workers=0,
+    r = run_optimization(tmp_path / "o", p, simulator=sim, termination=Termination(max_evaluations=300), workers=0,
                          loss_samples=10_000, rescore_samples=RESCORE, plot=False)
     assert r.complete and set(r.optima) == {"combined_optimal"}
-    u = np.array(r.optima["combined_optimal"]["normalised"])
-    with OptimisationStore(tmp_path / "o", {}, plan_keys=()) as store:
+    u = np.array(r.optima["combined_optimal"]["normalized"])
+    with OptimizationStore(tmp_path / "o", {}, plan_keys=()) as store:
         ev = Evaluator(store, p, sim, (0.2,), 10_000, 0)
         f_opt, f_found, f_start = (float(ev(p.to_free(x))[0][0, 0]) for x in (CENTRE, u, np.full(21, 0.5)))
     start_distance = np.linalg.norm(0.5 - CENTRE)  # CMA-ES starts at the centre of the box
@@ -77,16 +77,16 @@ def test_crn_makes_the_objective_a_deterministic_function_of_the_design(tmp_path
     z = np.random.default_rng(0).random((3, 21))
     values = []
     for k in range(2):
-        with OptimisationStore(tmp_path / f"s{k}", {}) as store:
+        with OptimizationStore(tmp_path / f"s{k}", {}) as store:
             values.append(Evaluator(store, p, sim, (0.25, 0.2), SAMPLES, 7)(z)[0])
     np.testing.assert_array_equal(values[0], values[1])
     # equals the loss of the run's metrics scored alone with the same seed (hand-composed)
-    d = VehicleDesign.from_normalised(p.to_full(z[0]))
+    d = VehicleDesign.from_normalized(p.to_full(z[0]))
     per_speed = [estimate_batch([dict(sim(d, v, t).metrics)], samples=SAMPLES, seed=7)["LYLC"].iloc[0]
                  for v, t in ((25.0, 0.25), (40.0, 0.2))]
     assert values[0][0, 0] == pytest.approx(0.8 * per_speed[0] + 0.2 * per_speed[1], rel=1e-12)
     # another loss seed gives another Monte Carlo estimate (the objective is not noise-free by luck)
-    with OptimisationStore(tmp_path / "s9", {}) as store:
+    with OptimizationStore(tmp_path / "s9", {}) as store:
         other = Evaluator(store, p, sim, (0.25, 0.2), SAMPLES, 8)(z)[0]
     assert not np.array_equal(other, values[0])
 
@@ -95,10 +95,10 @@ def _run(path, **kw):
     opts = dict(simulator=CountingSynthetic(seed=5), seed=5, termination=Termination(max_evaluations=60),
                 workers=0, loss_samples=SAMPLES, rescore_samples=RESCORE, plot=False)
     opts.update(kw)
-    return run_optimisation(path, DesignProblem("pareto"), **opts)
+    return run_optimization(path, DesignProblem("pareto"), **opts)
 
 
-def test_interrupted_optimisation_resumes_without_resimulating(tmp_path):
+def test_interrupted_optimization_resumes_without_resimulating(tmp_path):
     CountingSynthetic.calls = 0
     ref = _run(tmp_path / "ref")
     ref_calls = CountingSynthetic.calls
@@ -117,7 +117,7 @@ def test_interrupted_optimisation_resumes_without_resimulating(tmp_path):
     ra = json.loads((tmp_path / "ref" / "optimum.json").read_text())["optima"]
     rb = json.loads((tmp_path / "resumed" / "optimum.json").read_text())["optima"]
     for label in ("fatality_optimal", "disability_optimal", "combined_optimal"):
-        assert ra[label]["normalised"] == rb[label]["normalised"]
+        assert ra[label]["normalized"] == rb[label]["normalized"]
         assert ra[label]["weighted"] == rb[label]["weighted"]
     # a third call is answered from the ledger alone
     CountingSynthetic.calls = 0
@@ -130,7 +130,7 @@ def test_pareto_optima_are_ordered_and_rescored(tmp_path):
     o = r.optima
     f = {k: v["weighted"] for k, v in o.items()}
     # selected on the front with the CRN objective: the fatality optimum has the least LYLF, etc.
-    crn = {k: (v["weighted"]["LYLF_optimisation_crn"], v["weighted"]["LYLD_optimisation_crn"]) for k, v in o.items()}
+    crn = {k: (v["weighted"]["LYLF_optimization_crn"], v["weighted"]["LYLD_optimization_crn"]) for k, v in o.items()}
     assert crn["fatality_optimal"][0] <= min(c[0] for c in crn.values())
     assert crn["disability_optimal"][1] <= min(c[1] for c in crn.values())
     assert sum(crn["combined_optimal"]) <= min(sum(c) for c in crn.values()) + 1e-12
@@ -142,7 +142,7 @@ def test_pareto_optima_are_ordered_and_rescored(tmp_path):
     dominated = [(np.all(F <= F[i], axis=1) & np.any(F < F[i], axis=1)).any() for i in range(len(F))]
     assert not any(dominated)
     design = VehicleDesign.read_json(tmp_path / "p" / "designs" / "combined_optimal.json")
-    np.testing.assert_allclose(design.normalised, o["combined_optimal"]["normalised"], atol=1e-9)
+    np.testing.assert_allclose(design.normalized, o["combined_optimal"]["normalized"], atol=1e-9)
 
 
 def test_fixed_variables_stay_fixed_and_bounds_hold_in_every_run(tmp_path):
@@ -151,7 +151,7 @@ def test_fixed_variables_stay_fixed_and_bounds_hold_in_every_run(tmp_path):
     angle = sp.variables[sp.index("bonnet_angle")]
     lo, hi = angle.lower_printed + 1.0, angle.lower_printed + 3.0
     p = DesignProblem.from_physical("LYLD", fixed={"bumper_lead_mm": 100.0}, bounds={"bonnet_angle_deg": (lo, hi)})
-    run_optimisation(tmp_path / "f", p, simulator="synthetic", termination=Termination(max_evaluations=40), workers=0,
+    run_optimization(tmp_path / "f", p, simulator="synthetic", termination=Termination(max_evaluations=40), workers=0,
                      loss_samples=SAMPLES, rescore_samples=RESCORE, plot=False)
     ev = pd.read_csv(tmp_path / "f" / "evaluations.csv")
     x = sp.to_physical(ev[[f"u_{n}" for n in sp.names]].to_numpy())
@@ -163,7 +163,7 @@ def test_fixed_variables_stay_fixed_and_bounds_hold_in_every_run(tmp_path):
 def test_comparison_with_a_doe_study(tmp_path):
     run_study(tmp_path / "doe", designs=12, speeds_kph=(25, 40), seed=5, simulator="synthetic",
               loss_samples=SAMPLES, workers=1)
-    r = run_optimisation(tmp_path / "o", DesignProblem("LYLC"), simulator="synthetic", seed=5,
+    r = run_optimization(tmp_path / "o", DesignProblem("LYLC"), simulator="synthetic", seed=5,
                          termination=Termination(max_evaluations=60), workers=0, loss_samples=SAMPLES,
                          rescore_samples=RESCORE, compare_study=tmp_path / "doe")
     (c,) = r.comparison
@@ -182,7 +182,7 @@ def test_comparison_with_a_doe_study(tmp_path):
 def test_resume_with_another_plan_is_a_named_error(tmp_path):
     _run(tmp_path / "x", termination=Termination(max_evaluations=20))
     with pytest.raises(InputError, match="problem"):
-        run_optimisation(tmp_path / "x", DesignProblem("LYLC"), simulator=CountingSynthetic(seed=5), seed=5,
+        run_optimization(tmp_path / "x", DesignProblem("LYLC"), simulator=CountingSynthetic(seed=5), seed=5,
                          workers=0, loss_samples=SAMPLES, rescore_samples=RESCORE, plot=False)
 
 

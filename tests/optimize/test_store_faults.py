@@ -1,19 +1,19 @@
-"""The optimisation (and population) ledger names its storage faults as the study's does."""
+"""The optimization (and population) ledger names its storage faults as the study's does."""
 
 from __future__ import annotations
 
 import pytest
 
 from pedsafe.errors import StorageError
-from pedsafe.optimize.store import OptimisationStore, read_plan
+from pedsafe.optimize.store import OptimizationStore, read_plan
 
 
 def test_a_damaged_ledger_is_named(tmp_path):
-    store = OptimisationStore(tmp_path / "opt", {"objective": "LYLC"})
+    store = OptimizationStore(tmp_path / "opt", {"objective": "LYLC"})
     assert store.count_runs() == 0
     store.close()
     (tmp_path / "opt" / "ledger.sqlite").write_bytes(b"garbage" * 1000)
-    again = OptimisationStore.__new__(OptimisationStore)
+    again = OptimizationStore.__new__(OptimizationStore)
     again.path, again._conn = tmp_path / "opt", None
     with pytest.raises(StorageError) as exc:
         again.count_runs()
@@ -21,7 +21,7 @@ def test_a_damaged_ledger_is_named(tmp_path):
 
 
 def test_a_garbled_plan_is_named(tmp_path):
-    OptimisationStore(tmp_path / "opt", {"objective": "LYLC"}).close()
+    OptimizationStore(tmp_path / "opt", {"objective": "LYLC"}).close()
     (tmp_path / "opt" / "optimize.json").write_text('{"format": "pedsafe.optimize", ')
     with pytest.raises(StorageError) as exc:
         read_plan(tmp_path / "opt")

@@ -365,7 +365,7 @@ def test_sternal_plate_travel_before_the_core_is_the_stated_value():
 def test_a_static_load_on_a_plate_is_k_times_its_travel(joint, k):
     """Gravity off, plate held at x: the spring pushes back with -(k x + k3 x^3) (CSV k; k3
     from a <class>_poly row, the sternal plate's only); that static load along the axis keeps
-    it there (zero net generalised force on the slide)."""
+    it there (zero net generalized force on the slide)."""
     _, m, d = _compile(ground=False)
     m.opt.gravity[:] = 0.0
     j = m.joint(joint)

@@ -175,7 +175,7 @@ _VEHICLE_CONSTANTS = (
      "pedestrian-vehicle Coulomb friction (seed silent): the MuJoCo prototype's value; Elliott et "
      "al. 2012 (cited by the seed) found the MADYMO pedestrian largely insensitive to it"),
     (vstiff, "FRICTION_SMOOTHING_SPEED", "m/s", "DEFAULT",
-     "slip speed over which the friction is regularised (prototype value; bounds the explicit "
+     "slip speed over which the friction is regularized (prototype value; bounds the explicit "
      "step)"),
     (vprofile, "FILLET_RADIUS", "m", "DEFAULT",
      "nominal corner fillet (seed silent): smooth normal at the BLE for a leg-sized capsule, "

@@ -8,7 +8,7 @@ from pedsafe.pedestrian.segments import BILATERAL, segment_table, split_segment
 
 def test_de_leva_thigh_row_scaled():
     t = segment_table(FIFTY_MALE)["thigh"]
-    # de Leva 1996 Table 4: 14.16 % mass (renormalised by the 100.0 % total), 422.2 mm / 1741 mm
+    # de Leva 1996 Table 4: 14.16 % mass (renormalized by the 100.0 % total), 422.2 mm / 1741 mm
     assert t.length_m == pytest.approx(0.4222 / 1.741 * 1.76)
     assert t.mass_kg == pytest.approx(0.1416 * 75.0, rel=1e-3)
     assert t.com_frac == pytest.approx(0.4095)
@@ -24,7 +24,7 @@ def test_masses_sum_to_body_mass(a):
 
 def test_table_mass_percentages_sum_as_published():
     # de Leva 1996 Table 4 as transcribed: the body's percentages total 100.00 (male) and 99.99
-    # (female); a mistyped row would move the total (the scaled masses are renormalised, so the
+    # (female); a mistyped row would move the total (the scaled masses are renormalized, so the
     # test above cannot see it)
     import csv
     from importlib import resources

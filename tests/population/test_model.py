@@ -57,7 +57,7 @@ def test_a_mass_outside_the_anthropometry_range_is_refused_not_clipped():
 
 
 def test_default_age_median_matches_seed():
-    # seed ch. 3: median age of hospitalised adult pedestrians 47 y
+    # seed ch. 3: median age of hospitalized adult pedestrians 47 y
     m = PopulationModel()
     median = optimize.brentq(lambda a: m.age_cdf(a) - 0.5, 20.0, 80.0)
     assert median == pytest.approx(47.0, abs=0.5)
@@ -96,7 +96,7 @@ def test_sample_moments_match_the_distributions(draws):
     np.testing.assert_allclose(draws["mass_kg"], m.mass_kg(draws["stature_m"], draws["sex"]))
 
 
-def test_speed_weights_are_normalised():
+def test_speed_weights_are_normalized():
     m = PopulationModel(speeds_kph={25: 4, 40: 1})
     assert m.speeds_kph == {25.0: 0.8, 40.0: 0.2}
     assert pm.DEFAULT_SPEEDS_KPH == {25.0: 0.8, 40.0: 0.2}

@@ -30,7 +30,7 @@ from pedsafe.sensitivity.crosscheck import (
     comparisons,
     fit_surrogates,
     regressions,
-    standardised_slopes,
+    standardized_slopes,
     surrogate_indices,
 )
 from pedsafe.sensitivity.sobol import SobolSample
@@ -73,7 +73,7 @@ def test_blockwise_analysis_skips_an_output_without_two_complete_rows():
     assert kept == {"a": 4, "b": 0} and res.outputs == ("a",)
 
 
-def test_exposure_weighting_is_four_to_one_normalised():
+def test_exposure_weighting_is_four_to_one_normalized():
     f25 = pd.DataFrame({"LYLC": [1.0, 2.0], "LYLF": [0.0, 5.0], "LYLD": [1.0, np.nan]})
     f40 = pd.DataFrame({m: [6.0, 7.0] for m in ("LYLC", "LYLF", "LYLD", *KEY_METRICS)})
     out = direct_outputs({25.0: f25, 40.0: f40})
@@ -94,12 +94,12 @@ def test_needed_base_sample_size_scales_as_one_over_root_n(hw, n, target, expect
     assert needed_n(hw, n, target) == expected
 
 
-def test_standardised_slope_is_the_centre_derivative():
+def test_standardized_slope_is_the_centre_derivative():
     """y = 1 + 2 v1 + 4 v3 + 6 v1:v3 (hand): slope at u = 1/2 of v1 = 2 + 3 = 5, of v3 = 4 + 3 = 7."""
     coef = pd.DataFrame({"estimate": [1.0, 2.0, 4.0, 6.0]}, index=["(Intercept)", "v1", "v3", "v1:v3"])
     reg = SimpleNamespace(coefficients=coef)
     sd_u = np.full(D, 0.25)
-    s = standardised_slopes(reg, 2.0, sd_u)
+    s = standardized_slopes(reg, 2.0, sd_u)
     assert s["bumper_bottom_depth"] == pytest.approx(5 * 0.25 / 2.0)
     assert s["ubrl_height"] == pytest.approx(7 * 0.25 / 2.0)
     assert s.drop(["bumper_bottom_depth", "ubrl_height"]).eq(0.0).all()
@@ -178,7 +178,7 @@ def test_regression_comparison_and_agreement_on_a_linear_doe():
     assert comparisons(None, regs) == {}
 
 
-def test_standardised_slopes_are_nan_for_a_constant_output():
+def test_standardized_slopes_are_nan_for_a_constant_output():
     coef = pd.DataFrame({"estimate": [1.0, 2.0]}, index=["(Intercept)", "v1"])
-    s = standardised_slopes(SimpleNamespace(coefficients=coef), 0.0, np.full(D, 0.25))
+    s = standardized_slopes(SimpleNamespace(coefficients=coef), 0.0, np.full(D, 0.25))
     assert s.isna().all() and len(s) == D

@@ -166,7 +166,7 @@ def test_study_evaluator_runs_the_sample_as_a_resumable_study(tmp_path):
         # each row is the simulator at that design (hand: the test double called directly)
         sim = SyntheticSimulator(seed=3)
         for i in (0, 7, 19):
-            m = sim(VehicleDesign.from_normalised(smp.x[i]), 25.0, 0.25).metrics
+            m = sim(VehicleDesign.from_normalized(smp.x[i]), 25.0, 0.25).metrics
             assert y.loc[i, "HIC15"] == m["HIC15"]
             assert y.loc[i, "knee_bending_angle"] == m["knee_bending_angle"]
         study = open_study(tmp_path / "sobol")

@@ -56,7 +56,7 @@ def _synthetic(seed: int, n: int = 250):
 TRUTH = {"(Intercept)": 3.0, "v1": 2.0, "v3": -1.5, "v1:v3": 4.0}
 
 
-def test_recovers_known_terms_and_coefficients_over_21_normalised_variables():
+def test_recovers_known_terms_and_coefficients_over_21_normalized_variables():
     # A strict entrance tolerance keeps the 19 null predictors out: exactly the true terms.
     x, y = _synthetic(2)
     r = stepwise_lm(x, y, penter=1e-3, premove=2e-3)

@@ -18,12 +18,12 @@ SAMPLES = 1000
 
 
 def _design(**u):
-    """A design at the centre of the box except the given normalised coordinates."""
+    """A design at the centre of the box except the given normalized coordinates."""
     sp = design_space()
     vec = np.full(len(sp), 0.5)
     for name, value in u.items():
         vec[sp.index(name)] = value
-    return VehicleDesign.from_normalised(vec)
+    return VehicleDesign.from_normalized(vec)
 
 
 # -- RunResult ----------------------------------------------------------------------------------
@@ -137,8 +137,8 @@ class _HalfFails:
         self.inner = SyntheticSimulator(seed=5)
 
     def __call__(self, design, speed, end):
-        if design.normalised[0] < 0.5:
-            return RunResult("failed", f"test: u[bumper_bottom_depth] = {design.normalised[0]:.3f} < 0.5")
+        if design.normalized[0] < 0.5:
+            return RunResult("failed", f"test: u[bumper_bottom_depth] = {design.normalized[0]:.3f} < 0.5")
         return self.inner(design, speed, end)
 
 

@@ -82,7 +82,7 @@ def test_design_matrix_is_a_latin_hypercube_from_the_seed():
     np.testing.assert_array_equal(strata, np.tile(np.arange(10)[:, None], (1, 21)))
 
 
-def test_designs_are_stored_in_si_and_normalised(tmp_path):
+def test_designs_are_stored_in_si_and_normalized(tmp_path):
     study = create_study(tmp_path, _config())
     frame = study.designs()
     sp = design_space()

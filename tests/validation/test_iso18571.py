@@ -1,5 +1,5 @@
 """Tests of pedsafe.validation.iso18571: closed forms, hand computations, brute-force
-cross-checks of the vectorised parts, invariances, and input validation."""
+cross-checks of the vectorized parts, invariances, and input validation."""
 
 from __future__ import annotations
 
@@ -167,7 +167,7 @@ def test_inside_inner_corridor_everywhere_scores_one_corridor():
     assert iso18571(times(n), ref, times(n), test).corridor == 1.0
 
 
-# --- brute-force cross-checks of the vectorised parts -----------------------------------------
+# --- brute-force cross-checks of the vectorized parts -----------------------------------------
 
 
 def _brute_shift(ref, test):

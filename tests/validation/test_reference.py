@@ -24,7 +24,7 @@ def test_load_references_converts_to_si(tmp_path):
         "ModeA,FvsD,curve,deflection,mm,force,kN,fake_b.csv,,,paper A Fig 4",
         "ModeB,MvsT,peak,time,ms,moment,Nm,,0.4,0.05,paper B Table 2",
     ], {
-        "fake_a.csv": "# digitised\nx,lower,upper\n0,0,1\n10,2,3\n20,0,1\n",
+        "fake_a.csv": "# digitized\nx,lower,upper\n0,0,1\n10,2,3\n20,0,1\n",
         "fake_b.csv": "x,mean\n0,0\n50,4\n",
     })
     refs = load_references(tmp_path)

@@ -23,7 +23,7 @@ def test_table_9_7_designs_load_in_order_with_printed_values():
     assert math.degrees(d[25].bonnet_angle) == pytest.approx(10.2, abs=1e-9)
     # v4 bumper lead of design 25 is printed 0: the Table 9.1 lower bound, 20.5 mm
     assert d[25].values[3] == pytest.approx(design_space().lower[3], abs=1e-12)
-    np.testing.assert_allclose(d[204].normalised[[1, 20]], [0.99, 0.94], atol=1e-12)
+    np.testing.assert_allclose(d[204].normalized[[1, 20]], [0.99, 0.94], atol=1e-12)
 
 
 @pytest.mark.parametrize("speed", [40.0, 25.0])

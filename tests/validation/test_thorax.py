@@ -100,7 +100,7 @@ def test_bundled_thorax_references_load_with_sources():
     refs = [r for r in load_references() if r.mode in MODE_NAMES]
     dummy = [r for r in refs if "572.34" in r.source]
     pmhs = [r for r in refs if "572.34" not in r.source]
-    # every other row is a digitised PMHS target from the SAFER HBM validation catalogue
+    # every other row is a digitized PMHS target from the SAFER HBM validation catalogue
     assert pmhs and all("saferhbm/validation" in r.source for r in pmhs)
     assert {(r.mode, r.signal) for r in pmhs} == {
         ("ThoraxF_Kroell_4p3mps", "FvsD"), ("ThoraxF_Kroell_6p7mps", "FvsD"),

@@ -44,13 +44,13 @@ def test_table_9_1_bounds_and_units():
     assert len(set(sp.names)) == 21
 
 
-def test_normalised_round_trip_vectorised():
+def test_normalized_round_trip_vectorized():
     sp = design_space()
     u = qmc.LatinHypercube(d=21, seed=np.random.default_rng(7)).random(200)
     x = sp.to_physical(u)
     assert x.shape == (200, 21)
     assert np.all(x >= sp.lower) and np.all(x <= sp.upper)
-    np.testing.assert_allclose(sp.to_normalised(x), u, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sp.to_normalized(x), u, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(sp.to_physical(np.zeros(21)), sp.lower)
     np.testing.assert_allclose(sp.to_physical(np.ones(21)), sp.upper, rtol=1e-15)
     # v7 bonnet angle at u = 0.5 is 14 deg
@@ -69,7 +69,7 @@ def test_to_physical_rejects_outside_unit_box():
     x = sp.midpoint.copy()
     x[5] = 2.0  # bonnet length 2 m
     with pytest.raises(InputError) as e:
-        sp.to_normalised(x)
+        sp.to_normalized(x)
     assert e.value.field == "bonnet_length" and "0.8146 to 1.4741 m" in e.value.allowed
 
 
@@ -79,7 +79,7 @@ def test_baseline_is_midpoint_and_named_access():
     assert b.bonnet_angle == pytest.approx(math.radians(14.0))
     assert b.blerl_height == pytest.approx(0.74985)
     assert b.bumper_force2 == pytest.approx(15250.0)
-    np.testing.assert_allclose(b.normalised, 0.5, atol=1e-12)
+    np.testing.assert_allclose(b.normalized, 0.5, atol=1e-12)
     with pytest.raises(AttributeError):
         b.bonnet_height  # noqa: B018
     with pytest.raises(ValueError):
@@ -170,14 +170,14 @@ def test_json_format_errors(tmp_path):
         VehicleDesign.from_json(json.dumps(obj))
 
 
-def test_from_normalised_and_hash():
+def test_from_normalized_and_hash():
     u = np.full(21, 0.5)
     np.testing.assert_allclose(
-        VehicleDesign.from_normalised(u).values, baseline().values, rtol=1e-12
+        VehicleDesign.from_normalized(u).values, baseline().values, rtol=1e-12
     )
-    a, b = VehicleDesign.from_normalised(u), VehicleDesign.from_normalised(u.copy())
+    a, b = VehicleDesign.from_normalized(u), VehicleDesign.from_normalized(u.copy())
     assert a == b and hash(a) == hash(b) and len({a, b}) == 1
-    assert a != VehicleDesign.from_normalised(np.full(21, 0.25))
+    assert a != VehicleDesign.from_normalized(np.full(21, 0.25))
     with pytest.raises(InputError):
         VehicleDesign(np.zeros((2, 21)))
 
@@ -194,7 +194,7 @@ def test_latin_hypercube_is_stratified_and_reproducible():
     sp = design_space()
     x = sp.latin_hypercube(250, np.random.default_rng(42))
     assert x.shape == (250, 21)
-    u = sp.to_normalised(x)
+    u = sp.to_normalized(x)
     # one point per stratum [k/n, (k+1)/n) in every column
     strata = np.floor(u * 250).astype(int)
     for col in strata.T:

@@ -34,7 +34,7 @@ from pedsafe.vehicle.stiffness import (
 )
 
 #: EEVC WG17 lower legform: 13.4 kg launched at 40 km/h; tibia acceleration limit 150 g
-#: (EEVC WG17 criteria as summarised at https://www.euromotor.org/pluginfile.php/836/
+#: (EEVC WG17 criteria as summarized at https://www.euromotor.org/pluginfile.php/836/
 #: mod_resource/content/0/eng_msII_final/slides-11.html).
 LEGFORM_MASS = 13.4
 LEGFORM_SPEED = 40.0 / 3.6

@@ -1,5 +1,5 @@
 """``pedsafe optimize``: optimal front ends, the command over
-:func:`pedsafe.optimize.run_optimisation`."""
+:func:`pedsafe.optimize.run_optimization`."""
 
 from __future__ import annotations
 
@@ -48,7 +48,7 @@ def parse_assignments(items: list[str], option: str, ranged: bool) -> dict:
 
 @handle_errors
 def optimize_command(
-    directory: Annotated[Path, typer.Argument(help="Optimisation directory (created, or resumed if it holds one).")],
+    directory: Annotated[Path, typer.Argument(help="Optimization directory (created, or resumed if it holds one).")],
     objective: Annotated[str, typer.Option("--objective", help="LYLC, LYLF, LYLD, or pareto (LYLF vs LYLD).")] = "LYLC",
     speeds: Annotated[str, typer.Option("--speeds", help="Impact speeds, km/h, comma-separated.")] = "25,40",
     weights: Annotated[str | None, typer.Option("--weights", help="Exposure weight per speed (default 4,1 for 25,40; seed §9.3).")] = None,
@@ -69,13 +69,13 @@ def optimize_command(
     compare_study: Annotated[Path | None, typer.Option("--compare-study", help="A DOE study directory to compare the optima with.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as one JSON object.")] = False,
 ) -> None:
-    """Optimise the front end: minimise LYLC/LYLF/LYLD or find the LYLF-LYLD Pareto front."""
+    """Optimize the front end: minimize LYLC/LYLF/LYLD or find the LYLF-LYLD Pareto front."""
     from ..optimize import (
         Algorithm,
         DesignProblem,
         Termination,
         default_algorithm,
-        run_optimisation,
+        run_optimization,
     )
     sp = parse_speeds(speeds)
     problem = DesignProblem.from_physical(
@@ -85,7 +85,7 @@ def optimize_command(
     if workers is not None and workers < 0:
         raise InputError("--workers", workers, "an integer >= 0 (0 = in this process)")
     algo = Algorithm(algorithm or default_algorithm(problem.n_obj).name, pop_size=pop_size)
-    result = run_optimisation(
+    result = run_optimization(
         directory, problem, algorithm=algo,
         termination=Termination(max_evaluations=evaluations, max_generations=generations, ftol=ftol),
         seed=seed, simulator=simulator, end_times_s=parse_end_times(end_time) if end_time else None,

@@ -103,10 +103,10 @@ class HICResult:
 
     #: HIC, g^2.5 s (resultant acceleration in g, time in s).
     value: float
-    #: Start of the maximising window, s (a sample time). When no window has a positive mean
+    #: Start of the maximizing window, s (a sample time). When no window has a positive mean
     #: acceleration (``value == 0``), ``t1 == t2 ==`` the first sample time.
     t1: float
-    #: End of the maximising window, s (a sample time; equal to ``t1`` when ``value == 0``).
+    #: End of the maximizing window, s (a sample time; equal to ``t1`` when ``value == 0``).
     t2: float
     #: The maximum window length asked for, s (0.015 for HIC15).
     window: float
@@ -116,7 +116,7 @@ class HICResult:
 
     @property
     def duration(self) -> float:
-        """Length of the maximising window, t2 - t1, s."""
+        """Length of the maximizing window, t2 - t1, s."""
         return self.t2 - self.t1
 
 
@@ -263,7 +263,7 @@ def hic_windows(time, acc_resultant_g, windows: Sequence[float] = (HIC15_WINDOW_
     times with ``0 < t2 - t1 <= window``; the integral is the trapezoid rule on the samples (exact
     for the piecewise-linear signal through them). With V the cumulative integral and a window of
     k samples, HIC = (V[i+k] - V[i])^2.5 / (k dt)^1.5 rises with the integral, so for each k only
-    the largest difference over starts i matters: the search costs O(n k_max) vectorised numpy
+    the largest difference over starts i matters: the search costs O(n k_max) vectorized numpy
     work. A record shorter than a window gives the maximum over the windows that exist
     (``record_shorter_than_window`` is then True).
     """
@@ -392,7 +392,7 @@ def ubric_term(omega_star, alpha_star) -> np.ndarray:
     Parameters
     ----------
     omega_star, alpha_star : array_like
-        Normalised angular velocity and acceleration (>= 0), dimensionless.
+        Normalized angular velocity and acceleration (>= 0), dimensionless.
 
     Returns
     -------

@@ -11,7 +11,7 @@ metrics are peak magnitudes:
 Filtering: CFC 180 (:data:`CFC_KNEE`), the class of the EEVC WG17 (2002) legform for its knee
 bending angle and shear displacement, as the channel vocabulary
 (:mod:`pedsafe.signals.vocabulary`) records. (SAE J211/1's dummy table lists CFC 600 for femur and
-lower-leg displacements, e.g. the Hybrid III knee slider, as summarised at dadisp.com/cfc1.htm; the
+lower-leg displacements, e.g. the Hybrid III knee slider, as summarized at dadisp.com/cfc1.htm; the
 knee angle of a pedestrian body model is the legform's quantity, so the legform class is used.)
 
 The axial knee forces (femoral condyle, tibial plateau) are compressive peaks computed with

@@ -1,4 +1,4 @@
-"""Deflection criteria of the trunk: normalised compression Cmax and the viscous criterion VC.
+"""Deflection criteria of the trunk: normalized compression Cmax and the viscous criterion VC.
 
 The pedestrian model reports breadths of the trunk, ``L(t)`` (m): three lateral chest levels, an
 a-p chest depth, a lateral and an a-p abdominal breadth and a lateral lumbar breadth (seed
@@ -25,7 +25,7 @@ degree 4; the two samples at each end, where the stencil does not fit, use 2nd-o
 
 Filtering. Breadths are filtered at CFC 180 before C and V are formed (:data:`CFC_DEFLECTION`), the
 class the project's channel standard and UN R94/R95 use for chest deflection. Note that the SAE
-J211/1 Appendix E table (as summarised by DADiSP, dadisp.com/cfc1.htm) and a summary of SAE J1727's
+J211/1 Appendix E table (as summarized by DADiSP, dadisp.com/cfc1.htm) and a summary of SAE J1727's
 VC procedure (staging-docs.websat.io, "Viscous Criterion (VC)") give CFC 600 for dummy chest
 deflection; for trunk pulses of 10 ms or longer the two classes change Cmax and VCmax by well under
 1 % (``tests/criteria/test_thorax.py::test_cfc_class_changes_haversine_little``).
@@ -91,7 +91,7 @@ def deflection(breadth, *, initial_breadth: float | None = None) -> np.ndarray:
 
 
 def compression(breadth, *, initial_breadth: float | None = None) -> np.ndarray:
-    """Normalised compression ``C(t) = (L0 - L(t)) / L0`` (dimensionless)."""
+    """Normalized compression ``C(t) = (L0 - L(t)) / L0`` (dimensionless)."""
     b = _signal(breadth, "breadth")
     l0 = _initial_breadth(b, initial_breadth)
     return (l0 - b) / l0
@@ -180,7 +180,7 @@ def vc_max(
 def cmax_average(*breadths) -> float:
     """Average over levels of each level's peak compression (seed §4.5.4, Fig 4.2).
 
-    ``Cmax_avg = mean_k max(0, max_t C_k(t))``: each level is normalised by its own initial breadth
+    ``Cmax_avg = mean_k max(0, max_t C_k(t))``: each level is normalized by its own initial breadth
     and peaks at its own time, as the seed's "normalized average" of the Cmax values of the three
     thoracic levels.
 
@@ -199,7 +199,7 @@ def cmax_average(*breadths) -> float:
 
 
 def cmax(ch: Channel, *, cfc: int | None = CFC_DEFLECTION) -> float:
-    """Peak normalised compression of a breadth channel (m) after CFC filtering, dimensionless.
+    """Peak normalized compression of a breadth channel (m) after CFC filtering, dimensionless.
 
     ``L0`` is the first sample of the filtered breadth.
     """

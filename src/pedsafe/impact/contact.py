@@ -20,7 +20,7 @@ Two implementations of one algorithm:
 - the compiled C ``mjcb_control`` callback (``contact.c``, built by :mod:`.build`), which reads
   every parameter and keeps every state in ``data.userdata`` (so ``mujoco.batch`` can run one
   design per simulation on threads): :meth:`VehicleContact.install`;
-- the numpy reference (:mod:`.reference`), vectorised over geoms, used between ``mj_step1``
+- the numpy reference (:mod:`.reference`), vectorized over geoms, used between ``mj_step1``
   and ``mj_step2``: :meth:`VehicleContact.reference_step`.
 
 This module holds :class:`VehicleContact` and the callback's installer; its parts live beside

@@ -1,4 +1,4 @@
-"""The numpy reference of the vehicle contact: one step's forces, vectorised over geoms.
+"""The numpy reference of the vehicle contact: one step's forces, vectorized over geoms.
 
 The compiled C callback (``contact.c``) implements the same steps in the same order; the tests
 hold the two equal (``tests/impact/test_contact.py``). Used through

@@ -1,4 +1,4 @@
-"""One impact from design to channels: build, settle, place, step, check, record, summarise.
+"""One impact from design to channels: build, settle, place, step, check, record, summarize.
 
 :func:`simulate` (the impact contract of docs/impact.md) builds a MuJoCo model (ground plane + the pedsafe
 pedestrian), settles the stance, places the front end just clear of the struck leg, steps with
@@ -67,7 +67,7 @@ GROUND_FRICTION = FOOT_FRICTION
 #: converges to Newton's solution here (every injury metric of the baseline at 25 and 40 km/h
 #: within 1e-5 relative at the default 100 iterations and 1e-8 tolerance) in about 0.75 x
 #: its time, because a step has few constraint rows (about 8 contact and 4 limit rows) and
-#: Newton's cost is the factorisation over all 100+ degrees of freedom (docs/impact.md).
+#: Newton's cost is the factorization over all 100+ degrees of freedom (docs/impact.md).
 CONSTRAINT_SOLVER = mujoco.mjtSolver.mjSOL_PGS
 #: Energy check tolerance, as a fraction of the initial kinetic energy of the pedestrian
 #: relative to the vehicle (1/2 m v^2). Labelled default: covers the sampled (not per-step)
@@ -278,7 +278,7 @@ def placement_front_x0(model, data, contact_geoms, prof, gap_m: float = INITIAL_
 def _settled(preset: str, stance: Stance):
     """Settled spring references (joints, actuators) and pose of a pedestrian (pure function).
 
-    Memoised: settling takes longer than an impact and depends only on the pedestrian and
+    Memoized: settling takes longer than an impact and depends only on the pedestrian and
     the stance, not on the design or the speed.
     """
     # a copy of the template that _bone_pairs also reads: one compilation per pedestrian
@@ -787,7 +787,7 @@ class ImpactRun:
 
 #: Body parts of the contact sequence (summary ``first_contact_by_part_s``): geom-name prefixes
 #: of the pedestrian (pedsafe.pedestrian naming); the order of the PMHS sequence (pelvis,
-#: shoulder / thorax, head; Forman et al. 2015 as summarised in seed §7.3).
+#: shoulder / thorax, head; Forman et al. 2015 as summarized in seed §7.3).
 CONTACT_PARTS = {
     "lower_limb": ("femur", "tibia", "foot"),
     "pelvis": ("pelvis",),

@@ -629,7 +629,7 @@ def _kernel(plan: _Plan, p: np.ndarray, draws: _Draws, active: tuple[int, ...]) 
     return {"NISS": niss, "WBFCI": wb, "P_death": pd, "fallback": fallback, "uncoded": uncoded}
 
 
-def _summarise(out: dict, remaining_years: float) -> dict:
+def _summarize(out: dict, remaining_years: float) -> dict:
     lylf, lyld, lylc = _lyl(out["P_death"], out["WBFCI"], remaining_years)
     per = {"NISS": out["NISS"], "WBFCI": out["WBFCI"], "P_death": out["P_death"], "LYLF": lylf, "LYLD": lyld, "LYLC": lylc}
     m = out["WBFCI"].size
@@ -728,7 +728,7 @@ def estimate_from_risks(
     rng, seed_used = _rng_and_seed(seed)
     omitted = _check_omit(omit_regions)
     years = _default_remaining_years() if remaining_years is None else _check_years(remaining_years, "remaining_years")
-    res = _summarise(_kernel(plan, p, _draw(rng, m), _active(omitted)), years)
+    res = _summarize(_kernel(plan, p, _draw(rng, m), _active(omitted)), years)
     return LossEstimate(**res, samples=m, seed=seed_used, remaining_years=years, omitted=omitted,
                         reading=reading)
 
@@ -856,7 +856,7 @@ def estimate_batch(
     plan, top = _plan_for(injury_table, fci_table, top_levels, reading)
     _check_above_top(p_all, top)
     u = _draw(rng, m, shared=True)
-    rows = [_summarise(_kernel(plan, p, u, active), years) for p in p_all]
+    rows = [_summarize(_kernel(plan, p, u, active), years) for p in p_all]
     columns = [c for name in METRIC_NAMES for c in (name, f"{name}_se")] + ["fallback_draws", "uncoded_draws"]
     return pd.DataFrame(rows, columns=columns, index=index)
 
@@ -943,9 +943,9 @@ def omission_ranking(
     plan, top = _plan_for(injury_table, fci_table, top_levels, reading)
     _check_above_top(p, top)
     draws = _draw(rng, m, shared=True)
-    full = _summarise(_kernel(plan, p, draws, _active(())), years)
+    full = _summarize(_kernel(plan, p, draws, _active(())), years)
     rows = []
     for name in REGIONS:
-        part = _summarise(_kernel(plan, p, draws, _active((name,))), years)
+        part = _summarize(_kernel(plan, p, draws, _active((name,))), years)
         rows.append({k: (full[k] / part[k] if part[k] > 0 else np.inf) for k in METRIC_NAMES})
     return pd.DataFrame(rows, index=pd.Index(REGIONS, name="omitted"))

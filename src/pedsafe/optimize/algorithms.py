@@ -1,4 +1,4 @@
-"""Optimisation algorithms and termination, kept separate from the problem (pymoo 0.6.2).
+"""Optimization algorithms and termination, kept separate from the problem (pymoo 0.6.2).
 
 - :class:`Algorithm` -- which pymoo algorithm, with its few settings:
 
@@ -31,7 +31,7 @@ RNG with it and reads seed 0 as "seed from the clock" (``cma/evolution_strategy.
 :func:`minimize` hands pymoo ``seed + 1`` (:data:`ALGORITHM_SEED_OFFSET`) and restores the
 global RNG state when it returns. The same seed and the same objective values then give the same
 sequence of populations -- which is what makes a stored
-optimisation resumable by replay (:mod:`pedsafe.optimize.store`). The evaluation budget is
+optimization resumable by replay (:mod:`pedsafe.optimize.store`). The evaluation budget is
 checked after each generation, so a run may overshoot ``max_evaluations`` by up to one
 population.
 """
@@ -63,7 +63,7 @@ __all__ = [
 SINGLE_OBJECTIVE_ALGORITHMS = ("cmaes", "ga", "de")
 MULTI_OBJECTIVE_ALGORITHMS = ("nsga2",)
 ALGORITHMS = SINGLE_OBJECTIVE_ALGORITHMS + MULTI_OBJECTIVE_ALGORITHMS
-#: Initial CMA-ES step size in normalised units (chosen: 0.2 of the unit box, so the first
+#: Initial CMA-ES step size in normalized units (chosen: 0.2 of the unit box, so the first
 #: population spans most of every variable's range; pymoo's default is 0.1).
 DEFAULT_CMAES_SIGMA = 0.2
 #: Population size of GA / DE / NSGA-II when not given (pymoo 0.6.2 defaults: GA 100, DE 100,
@@ -88,14 +88,14 @@ class Algorithm:
         Population size (CMA-ES: default ``4 + 3 ln n`` of ``cma``; others
         :data:`DEFAULT_POP_SIZE`).
     sigma : float
-        CMA-ES initial step size, normalised units (:data:`DEFAULT_CMAES_SIGMA`).
+        CMA-ES initial step size, normalized units (:data:`DEFAULT_CMAES_SIGMA`).
     x0 : tuple of float, optional
-        CMA-ES start point in the optimiser's coordinates (default: the centre of the bounds).
+        CMA-ES start point in the optimizer's coordinates (default: the centre of the bounds).
     initial : tuple of tuple of float, optional
-        GA / DE / NSGA-II initial population, one row per individual in the optimiser's
+        GA / DE / NSGA-II initial population, one row per individual in the optimizer's
         coordinates (default: pymoo's random sampling). It sets the population size, which
         ``pop_size`` must then equal or leave unset. A warm start: e.g. the designs of a
-        study (`pedsafe study`), whose runs the optimisation store already holds.
+        study (`pedsafe study`), whose runs the optimization store already holds.
     """
 
     name: str = "cmaes"
@@ -111,7 +111,7 @@ class Algorithm:
         if p is not None and (isinstance(p, bool) or not isinstance(p, int) or p < 4):
             raise InputError("pop_size", p, "an integer >= 4")
         if not (isinstance(self.sigma, int | float) and math.isfinite(self.sigma) and 0 < self.sigma <= 1):
-            raise InputError("sigma", self.sigma, "a step size in (0, 1] (normalised units)")
+            raise InputError("sigma", self.sigma, "a step size in (0, 1] (normalized units)")
         if self.x0 is not None:
             object.__setattr__(self, "x0", tuple(float(v) for v in self.x0))
         if self.initial is not None:
@@ -244,7 +244,7 @@ class Trace:
         population (two: (k, n_var), (k, 2)), feasible points only.
     n_generations : int
     complete : bool
-        False when the evaluation function stopped the run early (:class:`StopOptimisation`).
+        False when the evaluation function stopped the run early (:class:`StopOptimization`).
     """
 
     X: np.ndarray
@@ -262,7 +262,7 @@ class Trace:
         return int(self.X.shape[0])
 
 
-class StopOptimisation(Exception):  # noqa: N818 - a control-flow signal, not an error
+class StopOptimization(Exception):  # noqa: N818 - a control-flow signal, not an error
     """Raised by an evaluation function to stop :func:`minimize` (e.g. a budget of new
     simulations is used up); the trace so far is returned with ``complete = False``."""
 
@@ -276,14 +276,14 @@ def minimize(
     termination: Termination | None = None,
     seed: int = 0,
 ) -> Trace:
-    """Minimise ``evaluate`` over the box ``[xl, xu]`` with a pymoo algorithm (ask and tell).
+    """Minimize ``evaluate`` over the box ``[xl, xu]`` with a pymoo algorithm (ask and tell).
 
     Parameters
     ----------
     evaluate : callable
         ``evaluate(X) -> (F, failed)`` for a population ``X`` (n, n_var): objective values F
         (n, n_obj) and a boolean mask of failed evaluations (their F is ignored). May raise
-        :class:`StopOptimisation`.
+        :class:`StopOptimization`.
     xl, xu : array_like (n_var,)
         Box bounds.
     n_obj : {1, 2}
@@ -337,7 +337,7 @@ def _loop(pm, problem, term, n_obj, seed, evaluate, lo) -> Trace:
         X = np.asarray(pop.get("X"), dtype=float)
         try:
             F, failed = evaluate(X)
-        except StopOptimisation:
+        except StopOptimization:
             complete = False
             break
         gen += 1

@@ -1,4 +1,4 @@
-"""The optimisation problem: objectives over the normalised design space, fixed variables, bounds.
+"""The optimization problem: objectives over the normalized design space, fixed variables, bounds.
 
 A :class:`DesignProblem` is a pure description -- no simulation, no storage, no randomness:
 
@@ -6,17 +6,17 @@ A :class:`DesignProblem` is a pure description -- no simulation, no storage, no 
   (two objectives, LYLF and LYLD, for the fatality-vs-disability Pareto front);
 - at which impact speeds and with which exposure weights (default 25 and 40 km/h weighted 4 : 1,
   the seed's exposure ratio of §9.3);
-- over which of the 21 normalised variables of Table 9.1 (``pedsafe.vehicle.design_space``):
+- over which of the 21 normalized variables of Table 9.1 (``pedsafe.vehicle.design_space``):
   variables can be *fixed* at a value and the free ones *bounded* to a sub-interval (styling and
   packaging constraints). A bound or a fixed value outside the Table 9.1 box is a named error.
 
-The optimiser sees only the free variables, as coordinates ``z`` in their user bounds;
-:meth:`DesignProblem.to_full` maps them to the full normalised vector ``u`` (21 values in [0, 1])
+The optimizer sees only the free variables, as coordinates ``z`` in their user bounds;
+:meth:`DesignProblem.to_full` maps them to the full normalized vector ``u`` (21 values in [0, 1])
 and :meth:`DesignProblem.objectives` maps per-speed losses to the objective values. Both are
-vectorised and side-effect free; evaluating a design (simulate + score) is the job of
+vectorized and side-effect free; evaluating a design (simulate + score) is the job of
 :class:`pedsafe.optimize.store.Evaluator`.
 
-Exposure weighting: with speeds ``v_s`` and weights ``w_s`` (normalised to sum 1) an objective is
+Exposure weighting: with speeds ``v_s`` and weights ``w_s`` (normalized to sum 1) an objective is
 ``J(u) = sum_s w_s L_s(u)`` with ``L_s`` the expected life years lost of the run at ``v_s``
 (seed Eq 8.3-8.5 via :func:`pedsafe.loss.estimate_batch`), exactly the exposure-weighted loss
 of seed §9.3 (Figs 9.13-9.16, "the ratio of 25 to 40 kph ... 4:1").
@@ -61,22 +61,22 @@ DEFAULT_WEIGHTS = (4.0, 1.0)
 
 @dataclass(frozen=True, init=False)
 class DesignProblem:
-    """An optimisation problem over the 21 normalised design variables.
+    """An optimization problem over the 21 normalized design variables.
 
     Parameters
     ----------
     objective : {"LYLC", "LYLF", "LYLD", "pareto"}
-        One loss to minimise, or ``"pareto"`` for (LYLF, LYLD).
+        One loss to minimize, or ``"pareto"`` for (LYLF, LYLD).
     speeds_kph : sequence of float
         Impact speeds, km/h (distinct, > 0). Default 25 and 40.
     weights : sequence of float, optional
-        Exposure weight of each speed (>= 0, not all 0; normalised to sum 1). Default 4 : 1 for
+        Exposure weight of each speed (>= 0, not all 0; normalized to sum 1). Default 4 : 1 for
         the default speeds; required for other speeds unless there is one speed.
     fixed : mapping of str to float, optional
-        Variable name -> fixed *normalised* value in [0, 1] (use :meth:`from_physical` for
+        Variable name -> fixed *normalized* value in [0, 1] (use :meth:`from_physical` for
         SI or printed units).
     bounds : mapping of str to (float, float), optional
-        Variable name -> normalised (lo, hi) with 0 <= lo < hi <= 1; unbounded free variables
+        Variable name -> normalized (lo, hi) with 0 <= lo < hi <= 1; unbounded free variables
         range over [0, 1].
 
     Raises
@@ -110,7 +110,7 @@ class DesignProblem:
             space.index(name)
             v = finite_float(value, f"fixed[{name}]")
             if not 0.0 <= v <= 1.0:
-                raise InputError(f"fixed[{name}]", value, "a normalised value in [0, 1] (inside Table 9.1)")
+                raise InputError(f"fixed[{name}]", value, "a normalized value in [0, 1] (inside Table 9.1)")
             fixed_items.append((name, v))
         bound_items = []
         for name, pair in dict(bounds or {}).items():
@@ -120,10 +120,10 @@ class DesignProblem:
             try:
                 lo, hi = (float(p) for p in pair)
             except (TypeError, ValueError):
-                raise InputError(f"bounds[{name}]", pair, "a (lo, hi) pair of normalised values") from None
+                raise InputError(f"bounds[{name}]", pair, "a (lo, hi) pair of normalized values") from None
             if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo < hi <= 1.0):
                 raise InputError(
-                    f"bounds[{name}]", (lo, hi), "0 <= lo < hi <= 1 in normalised units (inside Table 9.1)"
+                    f"bounds[{name}]", (lo, hi), "0 <= lo < hi <= 1 in normalized units (inside Table 9.1)"
                 )
             bound_items.append((name, lo, hi))
         order = {n: i for i, n in enumerate(space.names)}
@@ -201,35 +201,35 @@ class DesignProblem:
 
     @property
     def n_var(self) -> int:
-        """Number of free variables the optimiser sees."""
+        """Number of free variables the optimizer sees."""
         return len(self.free_names)
 
     @property
     def xl(self) -> np.ndarray:
-        """Lower normalised bound of each free variable, shape (n_var,)."""
+        """Lower normalized bound of each free variable, shape (n_var,)."""
         b = {n: lo for n, lo, _ in self.bounds}
         return np.array([b.get(n, 0.0) for n in self.free_names])
 
     @property
     def xu(self) -> np.ndarray:
-        """Upper normalised bound of each free variable, shape (n_var,)."""
+        """Upper normalized bound of each free variable, shape (n_var,)."""
         b = {n: hi for n, _, hi in self.bounds}
         return np.array([b.get(n, 1.0) for n in self.free_names])
 
     # -- maps -------------------------------------------------------------------------------------
     def to_full(self, z) -> np.ndarray:
-        """Full normalised designs from free coordinates.
+        """Full normalized designs from free coordinates.
 
         Parameters
         ----------
         z : array_like, shape (n_var,) or (n, n_var)
-            Free-variable values (normalised units), within ``[xl, xu]``; values beyond the
+            Free-variable values (normalized units), within ``[xl, xu]``; values beyond the
             bounds by round-off (<= 1e-12) are clipped, larger excursions are an error.
 
         Returns
         -------
         ndarray, shape (21,) or (n, 21)
-            Normalised designs with the fixed variables at their values.
+            Normalized designs with the fixed variables at their values.
         """
         arr = np.asarray(z, dtype=float)
         if arr.ndim not in (1, 2) or arr.shape[-1] != self.n_var:
@@ -239,7 +239,7 @@ class DesignProblem:
         bad = ~np.isfinite(z2) | (z2 < lo - _CLIP_TOL) | (z2 > hi + _CLIP_TOL)
         if bad.any():
             row, col = np.argwhere(bad)[0]
-            raise InputError(f"z[{self.free_names[col]}]", float(z2[row, col]), f"{lo[col]:g} to {hi[col]:g} (normalised)")
+            raise InputError(f"z[{self.free_names[col]}]", float(z2[row, col]), f"{lo[col]:g} to {hi[col]:g} (normalized)")
         z2 = np.clip(z2, lo, hi)
         u = np.empty((z2.shape[0], len(self.space)))
         names = self.space.names
@@ -251,7 +251,7 @@ class DesignProblem:
         return u[0] if arr.ndim == 1 else u
 
     def to_free(self, u) -> np.ndarray:
-        """Free coordinates of full normalised designs (inverse of :meth:`to_full`), clipped to
+        """Free coordinates of full normalized designs (inverse of :meth:`to_full`), clipped to
         the user bounds (used to start from a given design)."""
         arr = np.asarray(u, dtype=float)
         if arr.ndim not in (1, 2) or arr.shape[-1] != len(self.space):
@@ -294,7 +294,7 @@ class DesignProblem:
         return np.stack(cols, axis=-1)
 
     def to_json_dict(self) -> dict:
-        """A JSON-ready description (normalised values)."""
+        """A JSON-ready description (normalized values)."""
         return {
             "objective": self.objective,
             "speeds_kph": list(self.speeds_kph),
@@ -315,7 +315,7 @@ class DesignProblem:
         )
 
 
-#: Round-off tolerance when mapping the optimiser's coordinates back into the bounds.
+#: Round-off tolerance when mapping the optimizer's coordinates back into the bounds.
 _CLIP_TOL = 1e-12
 
 
@@ -332,7 +332,7 @@ def parse_variable_value(key: str, value, space: DesignSpace | None = None, *, f
     Returns
     -------
     (str, float)
-        The variable name and the normalised value in [0, 1].
+        The variable name and the normalized value in [0, 1].
 
     Raises
     ------

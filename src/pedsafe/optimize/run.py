@@ -1,18 +1,18 @@
-"""Running an optimisation: the loop, the final re-scoring, the DOE comparison and the outputs.
+"""Running an optimization: the loop, the final re-scoring, the DOE comparison and the outputs.
 
-:func:`run_optimisation` does, in order:
+:func:`run_optimization` does, in order:
 
 1. create or reopen the directory (same plan or a named error; the termination may change, so a
    finished run can be continued with a larger budget);
 2. run the algorithm (:func:`pedsafe.optimize.algorithms.minimize`) with the
    :class:`~pedsafe.optimize.store.Evaluator` as its objective: every design is simulated at
-   every speed and scored with the optimisation's loss seed (common random numbers); designs
+   every speed and scored with the optimization's loss seed (common random numbers); designs
    already in the ledger are answered from it (resume by replay);
 3. pick the optimal designs -- one objective: its optimum; Pareto: the fatality-optimal (least
    LYLF on the front), the disability-optimal (least LYLD) and the combined-optimal (least
    LYLF + LYLD = LYLC, seed Eq 8.5) -- and re-score them with ``rescore_samples`` virtual
    pedestrians on an independent seed (``rescore_seed``), so the reported losses carry no
-   optimisation bias from the common random numbers they were selected on;
+   optimization bias from the common random numbers they were selected on;
 4. with ``compare_study``: the DOE design of that study with the least loss of the same
    objective (from the study's own losses), simulated here with the same simulator, end times
    and speeds and re-scored on the same re-scoring seed; the verdict says whether the optimum
@@ -53,24 +53,24 @@ from ..study.store import simulator_provenance
 from ..vehicle import VehicleDesign, design_space
 from .algorithms import Algorithm, Termination, default_algorithm, minimize
 from .problem import PARETO, DesignProblem
-from .store import Evaluator, OptimisationStore
+from .store import Evaluator, OptimizationStore
 
 __all__ = [
     "DEFAULT_RESCORE_SAMPLES",
     "RESCORE_SEED_OFFSET",
     "OPTIMUM_LABELS",
     "DoeCandidates",
-    "OptimisationResult",
+    "OptimizationResult",
     "doe_candidates",
-    "run_optimisation",
+    "run_optimization",
     "pareto_figure",
 ]
 
 #: Virtual pedestrians for re-scoring the final designs (4x the seed's 50,000 samples; the seed's
 #: Table 8.2 shows the loss converged to < 1 % by 50,000).
 DEFAULT_RESCORE_SAMPLES = 200_000
-#: Re-scoring seed = optimisation seed + this (an independent stream of uniforms, so the final
-#: numbers are not the ones the optimiser was selected on).
+#: Re-scoring seed = optimization seed + this (an independent stream of uniforms, so the final
+#: numbers are not the ones the optimizer was selected on).
 RESCORE_SEED_OFFSET = 1
 #: Objective -> label of its optimal design (seed chapter 2: "minimum fatality,
 #: minimum disability, both").
@@ -82,8 +82,8 @@ _LOSS_NAMES = ("LYLF", "LYLD", "LYLC")
 
 
 @dataclass
-class OptimisationResult:
-    """What :func:`run_optimisation` did (also written to ``summary.json`` / ``optimum.json``).
+class OptimizationResult:
+    """What :func:`run_optimization` did (also written to ``summary.json`` / ``optimum.json``).
 
     Attributes
     ----------
@@ -96,7 +96,7 @@ class OptimisationResult:
         Simulator runs made in this call and answered from the ledger.
     wall_s : float
     optima : dict
-        Label -> {"variables", "normalised", "metrics", "losses", "objective"}; empty if not
+        Label -> {"variables", "normalized", "metrics", "losses", "objective"}; empty if not
         complete.
     comparison : list of dict
         One entry per optimum with ``compare_study`` (else empty).
@@ -125,7 +125,7 @@ class OptimisationResult:
         return out
 
 
-def run_optimisation(
+def run_optimization(
     path,
     problem: DesignProblem,
     *,
@@ -141,13 +141,13 @@ def run_optimisation(
     max_new_runs: int | None = None,
     compare_study=None,
     plot: bool = True,
-) -> OptimisationResult:
-    """Run (or resume) an optimisation in directory ``path``.
+) -> OptimizationResult:
+    """Run (or resume) an optimization in directory ``path``.
 
     Parameters
     ----------
     path : path-like
-        Optimisation directory (created if missing; resumed if it holds one).
+        Optimization directory (created if missing; resumed if it holds one).
     problem : DesignProblem
         Objective(s), speeds, weights, fixed variables, bounds.
     algorithm : Algorithm, optional
@@ -177,7 +177,7 @@ def run_optimisation(
 
     Returns
     -------
-    OptimisationResult
+    OptimizationResult
     """
     t0 = time.perf_counter()
     if not isinstance(problem, DesignProblem):
@@ -214,7 +214,7 @@ def run_optimisation(
         # not a plan key: the provenance of the latest invocation (summary.json has it too)
         "provenance": simulator_provenance(sim_name).to_json_dict(),
     }
-    store = OptimisationStore(path, plan, plan_keys=_PLAN_KEYS)
+    store = OptimizationStore(path, plan, plan_keys=_PLAN_KEYS)
     doe = doe_candidates(compare_study, problem, sim_name) if compare_study is not None else None
     own = executor is None and workers != 0  # workers = 0: run in this process
     ex = executor
@@ -225,7 +225,7 @@ def run_optimisation(
                 ex = make_executor(workers=workers, threads=threads)
             ev = Evaluator(store, problem, sim, ends, m, int(seed), executor=ex, max_new_runs=max_new_runs)
             trace = minimize(ev, problem.xl, problem.xu, problem.n_obj, algo, term, seed)
-            result = OptimisationResult(
+            result = OptimizationResult(
                 path=str(store.path), complete=trace.complete, simulator=sim_name,
                 n_evaluations=trace.n_evaluations, n_generations=trace.n_generations,
                 new_runs=ev.new_runs, cached_runs=ev.cached_runs, wall_s=0.0,
@@ -246,7 +246,7 @@ def run_optimisation(
                 ddir = store.path / "designs"
                 ddir.mkdir(exist_ok=True)
                 for label, opt in result.optima.items():
-                    d = VehicleDesign.from_normalised(np.array(opt["normalised"]), label=f"{label} ({problem.objective}, seed {seed})")
+                    d = VehicleDesign.from_normalized(np.array(opt["normalized"]), label=f"{label} ({problem.objective}, seed {seed})")
                     d.to_json(ddir / f"{label}.json")
                     files[f"design_{label}"] = str(ddir / f"{label}.json")
             if plot:
@@ -293,7 +293,7 @@ def _weighted_with_se(problem: DesignProblem, losses: Mapping, name: str) -> tup
 def _describe(problem: DesignProblem, ev: Evaluator, u: np.ndarray, rescore: tuple[int, int]) -> dict:
     batch = ev.evaluate_u(u[None, :], samples=rescore[0], seed=rescore[1])
     crn = ev.evaluate_u(u[None, :])
-    design = VehicleDesign.from_normalised(u)
+    design = VehicleDesign.from_normalized(u)
     per_speed = {}
     for j, v in enumerate(problem.speeds_kph):
         per_speed[f"{v:g}"] = {c: float(batch.losses[c][0, j]) for c in
@@ -302,13 +302,13 @@ def _describe(problem: DesignProblem, ev: Evaluator, u: np.ndarray, rescore: tup
     for name in _LOSS_NAMES:
         mean, se = _weighted_with_se(problem, batch.losses, name)
         weighted[name] = {"mean": float(mean[0]), "se": float(se[0])}
-        weighted[f"{name}_optimisation_crn"] = float((crn.losses[name] @ np.asarray(problem.weights))[0])
+        weighted[f"{name}_optimization_crn"] = float((crn.losses[name] @ np.asarray(problem.weights))[0])
     metrics = {f"{v:g}": ev.store.run_metrics(batch.design_ids, v)[0] for v in problem.speeds_kph}
     return {
         "design_id": int(batch.design_ids[0]),
         "failed": bool(batch.failed[0]),
         "variables": design.to_mapping("printed"),
-        "normalised": [float(a) for a in u],
+        "normalized": [float(a) for a in u],
         "metrics": metrics,
         "losses_per_speed": per_speed,
         "weighted": weighted,
@@ -334,7 +334,7 @@ class DoeCandidates:
     """Scored designs of a study (see :func:`doe_candidates`)."""
 
     path: str
-    u: np.ndarray            # (n, 21) normalised designs with every speed scored
+    u: np.ndarray            # (n, 21) normalized designs with every speed scored
     design_ids: np.ndarray
     weighted: dict            # name -> (n,) weighted loss from the study's own scoring
 
@@ -354,7 +354,7 @@ def doe_candidates(path, problem: DesignProblem, sim_name: str) -> DoeCandidates
     Returns
     -------
     DoeCandidates
-        Normalised designs, their ids and the weighted loss per loss name, in years.
+        Normalized designs, their ids and the weighted loss per loss name, in years.
     """
     study = open_study(path)
     cfg = study.config
@@ -407,7 +407,7 @@ def _compare(problem: DesignProblem, optima: dict, doe: DoeCandidates, ev: Evalu
     return out
 
 
-def _write_trace(store: OptimisationStore, problem: DesignProblem, trace, ev: Evaluator) -> dict:
+def _write_trace(store: OptimizationStore, problem: DesignProblem, trace, ev: Evaluator) -> dict:
     files = {}
     names = design_space().names
     U = problem.to_full(trace.X) if trace.n_evaluations else np.empty((0, len(names)))
@@ -449,7 +449,7 @@ def _write_csv(path: Path, header, rows) -> None:
     atomic_write(path, fill)
 
 
-def pareto_figure(store: OptimisationStore, problem: DesignProblem, ev: Evaluator, optima: Mapping, doe=None):
+def pareto_figure(store: OptimizationStore, problem: DesignProblem, ev: Evaluator, optima: Mapping, doe=None):
     """LYLF vs LYLD (exposure-weighted, years) of every evaluated design, its non-dominated set,
     the optimal designs (re-scored, with 1-se error bars) and, if given, the DOE designs.
 

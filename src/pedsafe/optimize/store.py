@@ -1,6 +1,6 @@
-"""The optimisation ledger and the evaluator: simulate + score designs, stored and resumable.
+"""The optimization ledger and the evaluator: simulate + score designs, stored and resumable.
 
-An optimisation directory is laid out like a study directory (``docs/study.md``) and uses the
+An optimization directory is laid out like a study directory (``docs/study.md``) and uses the
 study's machinery for everything but the choice of designs:
 
     DIR/optimize.json     the plan (problem, algorithm, seed, simulator, end times, samples, seeds)
@@ -12,14 +12,14 @@ study's machinery for everything but the choice of designs:
                fallback_draws, uncoded_draws)                  -- one row per scoring
 
 A study's designs are fixed when it is created (a Latin hypercube, ``Study._ensure_designs``);
-an optimiser's are proposed one generation at a time, so the designs table here grows and is
-keyed by the exact bytes of the normalised design (``key`` = SHA-256 of the 21 float64 values).
+an optimizer's are proposed one generation at a time, so the designs table here grows and is
+keyed by the exact bytes of the normalized design (``key`` = SHA-256 of the 21 float64 values).
 Runs go through :func:`pedsafe.study.run.execute_run` (same simulator contract, same failure
 handling) on a study executor, and are scored by :func:`pedsafe.study.run.score_chunk`, i.e.
 :func:`pedsafe.loss.estimate_batch` with one seed for every design (common random numbers).
 
-Resume by replay: the optimiser is deterministic given its seed and the objective values
-(:mod:`pedsafe.optimize.algorithms`), so a killed optimisation is restarted from generation 1;
+Resume by replay: the optimizer is deterministic given its seed and the objective values
+(:mod:`pedsafe.optimize.algorithms`), so a killed optimization is restarted from generation 1;
 every design already in the ledger is answered from it without simulating, and the run
 continues where it stopped with exactly the designs an uninterrupted run would have proposed.
 """
@@ -40,7 +40,7 @@ from ..study.executors import Executor
 from ..study.run import DEFAULT_SCORE_CHUNK, RunTask, execute_run, score_chunk
 from ..study.store import LOSS_COLUMNS, StudyLockedError
 from ..vehicle import design_space
-from .algorithms import StopOptimisation
+from .algorithms import StopOptimization
 from .problem import DesignProblem
 
 __all__ = [
@@ -48,7 +48,7 @@ __all__ = [
     "OPTIMIZE_VERSION",
     "CONFIG_FILE",
     "LEDGER_FILE",
-    "OptimisationStore",
+    "OptimizationStore",
     "Evaluator",
     "EvaluationBatch",
     "design_key",
@@ -62,16 +62,16 @@ _LOSS_NAMES = ("LYLF", "LYLD", "LYLC")
 
 
 @guard_ledger_methods
-class OptimisationStore(PlanLedger):
-    """An optimisation directory: plan (``optimize.json``) and ledger with the per-speed runs and
+class OptimizationStore(PlanLedger):
+    """An optimization directory: plan (``optimize.json``) and ledger with the per-speed runs and
     losses tables.
 
-    ``OptimisationStore(path, plan, plan_keys=None)``: a :class:`pedsafe.ledger.PlanLedger`
+    ``OptimizationStore(path, plan, plan_keys=None)``: a :class:`pedsafe.ledger.PlanLedger`
     (plan checked on resume, connection, transactions, the designs table, the lock).
     """
 
     config_file, plan_format, plan_version = CONFIG_FILE, OPTIMIZE_FORMAT, OPTIMIZE_VERSION
-    kind, made_by = "optimisation", "pedsafe optimize"
+    kind, made_by = "optimization", "pedsafe optimize"
     #: A second runner gets :class:`~pedsafe.study.StudyLockedError` (as for a study).
     locked_error = StudyLockedError
     space = staticmethod(design_space)
@@ -220,7 +220,7 @@ class OptimisationStore(PlanLedger):
 
 def read_plan(path, *, config_file: str = CONFIG_FILE, plan_format: str = OPTIMIZE_FORMAT,
               made_by: str = "pedsafe optimize") -> dict:
-    """The stored plan of an optimisation directory (``optimize.json``; the keywords name
+    """The stored plan of an optimization directory (``optimize.json``; the keywords name
     another store's plan file and format): :func:`pedsafe.ledger.read_plan`."""
     return ledger.read_plan(path, config_file=config_file, plan_format=plan_format, made_by=made_by)
 
@@ -249,7 +249,7 @@ class Evaluator:
 
     Parameters
     ----------
-    store : OptimisationStore
+    store : OptimizationStore
     problem : DesignProblem
     simulator : callable
         The study simulator contract ``simulator(design, speed_kph, end_time_s) -> RunResult``.
@@ -263,14 +263,14 @@ class Evaluator:
         Where runs (and scoring chunks) execute; ``None`` runs them in this process.
     max_new_runs : int, optional
         Simulate at most this many new runs, then raise
-        :class:`~pedsafe.optimize.algorithms.StopOptimisation` (an interruption; resume later).
+        :class:`~pedsafe.optimize.algorithms.StopOptimization` (an interruption; resume later).
     on_run : callable, optional
         Called with no argument after each new run is committed (progress).
     """
 
     def __init__(
         self,
-        store: OptimisationStore,
+        store: OptimizationStore,
         problem: DesignProblem,
         simulator: Callable,
         end_times_s: Sequence[float],
@@ -297,11 +297,11 @@ class Evaluator:
         self.cached_runs = 0
 
     def run_designs(self, U) -> np.ndarray:
-        """Simulate (and commit) every missing run of the normalised designs ``U``; returns ids.
+        """Simulate (and commit) every missing run of the normalized designs ``U``; returns ids.
 
         Raises
         ------
-        StopOptimisation
+        StopOptimization
             When ``max_new_runs`` is reached (the runs done so far are committed).
         """
         ids = self.store.design_ids(U)
@@ -331,13 +331,13 @@ class Evaluator:
             if self.on_run is not None:
                 self.on_run()
         if stop:
-            raise StopOptimisation(f"max_new_runs = {self.max_new_runs} reached")
+            raise StopOptimization(f"max_new_runs = {self.max_new_runs} reached")
         return ids
 
     def evaluate_u(self, U, samples: int | None = None, seed: int | None = None) -> EvaluationBatch:
-        """Run, score and read the losses of normalised designs ``U`` (n, 21).
+        """Run, score and read the losses of normalized designs ``U`` (n, 21).
 
-        ``samples`` and ``seed`` default to the optimisation's; other values re-score (e.g. the
+        ``samples`` and ``seed`` default to the optimization's; other values re-score (e.g. the
         final designs with many samples), stored under their own key.
         """
         m = self.loss_samples if samples is None else int(samples)
@@ -353,7 +353,7 @@ class Evaluator:
         return EvaluationBatch(ids, losses, failed)
 
     def __call__(self, Z) -> tuple[np.ndarray, np.ndarray]:
-        """``(F, failed)`` of free coordinates ``Z`` (n, n_var): the optimiser's evaluation."""
+        """``(F, failed)`` of free coordinates ``Z`` (n, n_var): the optimizer's evaluation."""
         batch = self.evaluate_u(self.problem.to_full(Z))
         F = self.problem.objectives({k: batch.losses[k] for k in _LOSS_NAMES})
         return F, batch.failed

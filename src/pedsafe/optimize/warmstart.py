@@ -1,6 +1,6 @@
 """Warm starts from a DOE study: CMA-ES at its best design, NSGA-II from its best fronts.
 
-``scripts/optimize_report.py`` starts each optimisation of ``docs/validation/optimization.md``
+``scripts/optimize_report.py`` starts each optimization of ``docs/validation/optimization.md``
 where the DOE study left off: :func:`start_point` gives :class:`~pedsafe.optimize.Algorithm`
 its ``x0`` (the study's best design of the objective), :func:`start_population` its ``initial``
 population (the study's designs first in non-dominated order of LYLF and LYLD). Both read the
@@ -34,7 +34,7 @@ def start_point(study, problem: DesignProblem, simulator: str) -> tuple[float, .
     Returns
     -------
     tuple of float
-        Its normalised variables in [0, 1], Table 9.1 order (CMA-ES's ``x0``).
+        Its normalized variables in [0, 1], Table 9.1 order (CMA-ES's ``x0``).
     """
     doe = doe_candidates(study, problem, simulator)
     i = int(np.argmin(doe.weighted[problem.objective]))
@@ -61,7 +61,7 @@ def start_population(study, problem: DesignProblem, simulator: str, size: int) -
     Returns
     -------
     tuple of tuple of float
-        Their normalised variables (NSGA-II's ``initial``), in the order taken.
+        Their normalized variables (NSGA-II's ``initial``), in the order taken.
 
     Raises
     ------

@@ -5,7 +5,7 @@ Rules (see the model README for the full derivation):
 * **Length** of a segment = (de Leva length of the reference subject / reference stature) x
   stature, with the reference subject of the pedestrian's sex: male 1.741 m, female 1.735 m
   (de Leva 1996; :data:`REFERENCE_STATURES_M`).
-* **Mass** = de Leva mass percentage x body mass, the percentages renormalised so that the
+* **Mass** = de Leva mass percentage x body mass, the percentages renormalized so that the
   whole body (head-neck + three trunk parts + two arms + two legs) sums to exactly 100 %.
 * **COM** at de Leva's percentage of the length from the origin end (the superior/proximal
   end of every segment used here; the foot from the heel).

@@ -91,7 +91,7 @@ DEFAULT_SPEEDS_KPH = {25.0: 0.8, 40.0: 0.2}
 
 # --- age ---------------------------------------------------------------------------------------
 #: Age mixture (weight, mean y, SD y) of two normals (labelled default, fitted by hand to the
-#: seed's description of its hospitalised adult pedestrians, ch. 3: "bimodal distribution with
+#: seed's description of its hospitalized adult pedestrians, ch. 3: "bimodal distribution with
 #: peaks around 22 and 54 years", "median age of adults (> 15 years) was 47 years"). The modes
 #: are the seed's; the weights and SDs are pedsafe's choice, set so that the truncated mixture's
 #: median is 47 y (tests/population/test_model.py::test_default_age_median_matches_seed).
@@ -149,7 +149,7 @@ class PopulationModel:
     age_range_y : (float, float)
         Age support, years.
     speeds_kph : mapping km/h -> weight
-        Discrete impact speed distribution (weights are normalised). Default 25:40 = 4:1.
+        Discrete impact speed distribution (weights are normalized). Default 25:40 = 4:1.
     p_struck_leg_posterior : float
         Probability that the struck-side leg is the rear leg (gait phase).
     lateral_band_m : (float, float)
@@ -230,7 +230,7 @@ class PopulationModel:
         return max(mu - k * sd, STATURE_RANGE_M[0]), min(mu + k * sd, STATURE_RANGE_M[1])
 
     def age_distribution(self) -> list[tuple[float, stats.rv_continuous]]:
-        """(normalised weight, frozen truncated normal) components of the age mixture, years."""
+        """(normalized weight, frozen truncated normal) components of the age mixture, years."""
         lo, hi = self.age_range_y
         tot = sum(w for w, _, _ in self.age_mixture)
         return [(w / tot, stats.truncnorm((lo - m) / s, (hi - m) / s, loc=m, scale=s))

@@ -221,7 +221,7 @@ def _run_tasks(items, workers: int) -> dict:
         return {r["key"]: r for r in ex.map_unordered(_task, items)}
 
 
-def _summarise(frame: pd.DataFrame) -> pd.DataFrame:
+def _summarize(frame: pd.DataFrame) -> pd.DataFrame:
     ok = frame[frame["status"] == "ok"]
     rows = {}
     for name in LOSS_NAMES:
@@ -253,7 +253,7 @@ def _population_items(designs, scen, seed, end_time_s, time_step_s, loss_samples
 def _build(scen, results, d, seed, loss_samples, wall_s) -> PopulationLoss:
     frame = _frame(scen, results, d)
     n_ok = int((frame["status"] == "ok").sum())
-    return PopulationLoss(_summarise(frame), frame, len(frame), n_ok, len(frame) - n_ok, seed,
+    return PopulationLoss(_summarize(frame), frame, len(frame), n_ok, len(frame) - n_ok, seed,
                           loss_samples, wall_s)  # fmt: skip
 
 

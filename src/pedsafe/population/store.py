@@ -3,13 +3,13 @@
 ``pedsafe population`` (:func:`run_population`) scores several designs on one sampled
 population (:mod:`pedsafe.population.run`: the same scenarios, loss seeds and tasks as
 :func:`~pedsafe.population.rank_designs`, so the table equals it) and keeps every finished
-(design, scenario) in the SQLite ledger of the study and optimisation stores. A population
+(design, scenario) in the SQLite ledger of the study and optimization stores. A population
 directory::
 
     DIR/population.json   the plan: designs (label, source, SI values), scenarios, seed,
                           virtual pedestrians, end time, time step, population model
     DIR/ledger.sqlite     pedsafe.ledger (WAL, one writer, one transaction per run):
-        designs(design_id, key, u_1..u_21, x_1..x_21)   -- the optimisation store's table,
+        designs(design_id, key, u_1..u_21, x_1..x_21)   -- the optimization store's table,
                                                          keyed by the SHA-256 of u
         scenario_runs(design_id, kind, scenario, status, reason, LYLF, LYLF_se, ...,
                       finished, worker)     PRIMARY KEY (design_id, kind, scenario)
@@ -22,7 +22,7 @@ directory::
     DIR/.lock             flock held while running (one runner per directory)
 
 :class:`PopulationStore` is a :class:`pedsafe.ledger.PlanLedger`, as
-:class:`pedsafe.optimize.store.OptimisationStore` is (plan check, ledger connection,
+:class:`pedsafe.optimize.store.OptimizationStore` is (plan check, ledger connection,
 transactions, the designs table, the lock), with the scenario table in place of the per-speed
 runs and losses tables. A killed run loses only the tasks in flight
 (at most two per worker); running it again schedules only the missing ones, and each task is a
@@ -136,7 +136,7 @@ def model_from_json(obj: Mapping) -> PopulationModel:
 @guard_ledger_methods
 class PopulationStore(PlanLedger):
     """A population directory: a :class:`pedsafe.ledger.PlanLedger` (plan check, connection,
-    transactions, the designs table of the optimisation store, the lock) with the scenario
+    transactions, the designs table of the optimization store, the lock) with the scenario
     table (module docstring)."""
 
     config_file, plan_format, plan_version = CONFIG_FILE, POPULATION_FORMAT, POPULATION_VERSION
@@ -250,7 +250,7 @@ def _design_entries(designs, info) -> list[dict]:
     for i, (d, extra) in enumerate(zip(designs, info, strict=True)):
         if not isinstance(d, VehicleDesign):
             raise InputError(f"designs[{i}]", type(d).__name__, "a pedsafe.vehicle.VehicleDesign")
-        key = design_key(d.normalised)
+        key = design_key(d.normalized)
         label = str(extra.get("label") or d.label or f"design {i}")
         if key in seen:
             raise InputError("designs", label, f"distinct designs ({label!r} is the same design as {seen[key]!r})")
@@ -367,7 +367,7 @@ def run_population(
     store = PopulationStore(root, plan, plan_keys=_PLAN_KEYS)
     try:
         with store.lock():
-            ids = store.design_ids(np.array([d.normalised for d in designs]))
+            ids = store.design_ids(np.array([d.normalized for d in designs]))
             scen = model.sample(n, np.random.default_rng([seed, 0]))
             items = _all_items(designs, ids, model, scen, seed, end_time_s, time_step_s, loss_samples)
             done = store.done()

@@ -320,7 +320,7 @@ def evaluate_many(
     crossing: str = "raise_lower",
     reading: str = DEFAULT_READING,
 ) -> np.ndarray:
-    """P(MAIS = k) for many pedestrians at once, vectorised.
+    """P(MAIS = k) for many pedestrians at once, vectorized.
 
     Parameters
     ----------

@@ -12,7 +12,7 @@ __all__ = ["Subject", "DEFAULT_SUBJECT", "DEFAULT_AGE_YEARS", "DEFAULT_MASS_KG"]
 #: remaining life expectancy the seed's own tables imply (LE - Age ~ 34 y, shared research note
 #: equations-check.md section 7, from seed Tables 8.2 and 9.6) against the SSA 2012 period life
 #: table for US males, e(45) = 33.97 y; it also sits near the seed's field data (ch. 3: mean age of
-#: pedestrian fatalities 46.5 y, median hospitalised adult 47 y).
+#: pedestrian fatalities 46.5 y, median hospitalized adult 47 y).
 DEFAULT_AGE_YEARS = 45.0
 
 #: Default body mass, kg: the seed's own figure for the 50th percentile male ("75kg, 176cm",

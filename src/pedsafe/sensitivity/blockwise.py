@@ -1,8 +1,8 @@
 """Direct Sobol' indices of the losses and key metrics, with failed runs dropped block by block.
 
 The direct route of ``docs/validation/sensitivity.md`` (``scripts/sensitivity_report.py``): one
-Saltelli sample of the 21 normalised design variables (:func:`direct_sample`), every row run at
-25 and 40 km/h, the per-speed outputs combined into the analysed outputs (:data:`OUTPUTS`,
+Saltelli sample of the 21 normalized design variables (:func:`direct_sample`), every row run at
+25 and 40 km/h, the per-speed outputs combined into the analyzed outputs (:data:`OUTPUTS`,
 :func:`direct_outputs`: the exposure-weighted losses and the 40 km/h key metrics), and the
 indices computed on the base rows whose runs all succeeded (:func:`blockwise_analyze`).
 :func:`needed_n` says how many base rows a narrower interval would take; :func:`doe_outputs`
@@ -51,7 +51,7 @@ LOSSES = ("LYLC", "LYLF", "LYLD")
 #: The key metrics of the global sensitivity analysis (HIC, UBrIC, femur / tibia moments, knee angle; moments as the
 #: maximum over positions and sides).
 KEY_METRICS = ("HIC15", "UBrIC_CSDM", "femur_moment_max", "tibia_moment_max", "knee_bending_angle")
-#: The outputs analysed: exposure-weighted losses, then LYLC and the key metrics at 40 km/h.
+#: The outputs analyzed: exposure-weighted losses, then LYLC and the key metrics at 40 km/h.
 OUTPUTS = tuple(f"{m}_weighted" for m in LOSSES) + tuple(f"{m}_40kph" for m in ("LYLC", *KEY_METRICS))
 #: Units of the outputs (SI; life years lost in years).
 OUTPUT_UNITS = {"LYLC": "y", "LYLF": "y", "LYLD": "y", "HIC15": "1 (HIC, g^2.5 s)", "UBrIC_CSDM": "1",
@@ -93,7 +93,7 @@ def direct_outputs(per_speed: dict[float, pd.DataFrame]) -> pd.DataFrame:
     -------
     pandas.DataFrame
         Columns :data:`OUTPUTS`: the exposure-weighted losses ``sum_s w_s L_s / sum_s w_s``
-        (years; seed §9.3 weights, normalised) and the 40 km/h columns; NaN where any run of
+        (years; seed §9.3 weights, normalized) and the 40 km/h columns; NaN where any run of
         the row failed.
     """
     frame = {}
@@ -177,7 +177,7 @@ def needed_n(half_width: float, n_now: int, target: float) -> int:
 
 
 def doe_outputs(path: Path, *, field: str = "study") -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Normalised designs and the :data:`OUTPUTS` of a study with runs at 25 and 40 km/h.
+    """Normalized designs and the :data:`OUTPUTS` of a study with runs at 25 and 40 km/h.
 
     Parameters
     ----------
@@ -190,7 +190,7 @@ def doe_outputs(path: Path, *, field: str = "study") -> tuple[pd.DataFrame, pd.D
     Returns
     -------
     u : pandas.DataFrame
-        Normalised design variables in [0, 1], one row per design (index: design id).
+        Normalized design variables in [0, 1], one row per design (index: design id).
     y : pandas.DataFrame
         The :data:`OUTPUTS` of :func:`direct_outputs`, same index; NaN where a run failed.
 

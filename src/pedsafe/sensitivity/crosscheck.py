@@ -9,9 +9,9 @@ The second and third parts of ``docs/validation/sensitivity.md``
   Saltelli rows); :func:`surrogate_indices` computes Sobol' indices on the surfaces that pass
   :data:`pedsafe.sensitivity.MIN_CV_R2` and lists the refused ones.
 - :func:`regressions` fits the study's stepwise regression (MATLAB ``stepwiselm`` defaults)
-  per output; :func:`standardised_slopes` reads its slope at the centre of the box;
+  per output; :func:`standardized_slopes` reads its slope at the centre of the box;
   :func:`comparisons` sets Sobol' indices beside it (:func:`pedsafe.sensitivity.compare_with_regression`
-  plus the slope) and :func:`agreement` summarises one comparison (:class:`Agreement`).
+  plus the slope) and :func:`agreement` summarizes one comparison (:class:`Agreement`).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ __all__ = [
     "surrogate_indices",
     "Regression",
     "regressions",
-    "standardised_slopes",
+    "standardized_slopes",
     "comparisons",
     "Agreement",
     "agreement",
@@ -49,7 +49,7 @@ def fit_surrogates(u: pd.DataFrame, y: pd.DataFrame, seed: int) -> Surrogate:
     Parameters
     ----------
     u : pandas.DataFrame
-        Normalised designs in [0, 1], one column per variable.
+        Normalized designs in [0, 1], one column per variable.
     y : pandas.DataFrame
         Outputs, same rows (NaN where a run failed).
     seed : int
@@ -81,7 +81,7 @@ def external_check(sur: Surrogate, x: np.ndarray, y: pd.DataFrame) -> pd.DataFra
     sur : Surrogate
         The fitted surfaces.
     x : numpy.ndarray
-        Normalised designs, shape (n, D) (e.g. the direct Saltelli rows).
+        Normalized designs, shape (n, D) (e.g. the direct Saltelli rows).
     y : pandas.DataFrame
         The simulator's outputs at ``x`` (NaN where a run failed).
 
@@ -139,13 +139,13 @@ def surrogate_indices(sur: Surrogate, n_base: int, *, seed, num_resamples: int
 
 
 class Regression(NamedTuple):
-    """The stepwise regression of one output and the spreads its standardised slopes need."""
+    """The stepwise regression of one output and the spreads its standardized slopes need."""
 
     #: The fitted model (:func:`pedsafe.study.regression.stepwise_lm`) on v1..v21.
     result: StepwiseResult
     #: Sample standard deviation of the output over the designs fitted (its unit).
     sd_y: float
-    #: Sample standard deviation of each normalised variable over those designs, Table 9.1 order.
+    #: Sample standard deviation of each normalized variable over those designs, Table 9.1 order.
     sd_u: np.ndarray
 
 
@@ -155,14 +155,14 @@ def regressions(u: pd.DataFrame, y: pd.DataFrame) -> dict[str, Regression]:
     Parameters
     ----------
     u : pandas.DataFrame
-        Normalised designs, columns the design variable names.
+        Normalized designs, columns the design variable names.
     y : pandas.DataFrame
         Outputs, same rows (NaN where a run failed).
 
     Returns
     -------
     dict of str to Regression
-        Output -> its regression on the normalised variables named v1..v21 (as the study report
+        Output -> its regression on the normalized variables named v1..v21 (as the study report
         names them), fitted on the designs where the output is finite; outputs with fewer than 3
         such designs are left out.
     """
@@ -178,8 +178,8 @@ def regressions(u: pd.DataFrame, y: pd.DataFrame) -> dict[str, Regression]:
     return out
 
 
-def standardised_slopes(reg, sd_y: float, sd_u: np.ndarray) -> pd.Series:
-    """Standardised slope of each variable at the centre of the box.
+def standardized_slopes(reg, sd_y: float, sd_u: np.ndarray) -> pd.Series:
+    """Standardized slope of each variable at the centre of the box.
 
     ``b_i sd(u_i) / sd(y)``, where ``b_i = a_i + (1/2) sum_j A_ij`` is the regression
     polynomial's derivative at u = 1/2 (``a_i`` the linear, ``A_ij`` the interaction
@@ -192,7 +192,7 @@ def standardised_slopes(reg, sd_y: float, sd_u: np.ndarray) -> pd.Series:
     sd_y : float
         Standard deviation of the output (its unit).
     sd_u : numpy.ndarray
-        Standard deviation of each normalised variable, Table 9.1 order.
+        Standard deviation of each normalized variable, Table 9.1 order.
 
     Returns
     -------
@@ -230,7 +230,7 @@ def comparisons(result: SobolResult | None, regs: dict[str, Regression]) -> dict
     -------
     dict of str to pandas.DataFrame
         Output -> :func:`pedsafe.sensitivity.compare_with_regression` of it with the column
-        ``regression_slope_std`` (:func:`standardised_slopes`) added, for every output of
+        ``regression_slope_std`` (:func:`standardized_slopes`) added, for every output of
         ``result`` with a regression and non-constant indices.
     """
     out = {}
@@ -241,7 +241,7 @@ def comparisons(result: SobolResult | None, regs: dict[str, Regression]) -> dict
             continue
         reg, sd_y, sd_u = regs[name]
         cmp = compare_with_regression(result, name, reg)
-        cmp["regression_slope_std"] = standardised_slopes(reg, sd_y, sd_u).reindex(cmp.index)
+        cmp["regression_slope_std"] = standardized_slopes(reg, sd_y, sd_u).reindex(cmp.index)
         out[name] = cmp
     return out
 
@@ -272,7 +272,7 @@ class Agreement:
 
 
 def agreement(cmp: pd.DataFrame) -> Agreement:
-    """Summarise one comparison of :func:`comparisons`.
+    """Summarize one comparison of :func:`comparisons`.
 
     Parameters
     ----------

@@ -21,7 +21,7 @@ __all__ = ["centred_indices", "polynomial_indices"]
 def centred_indices(b, q, names: Sequence[str], fixed: Mapping[str, float] | None = None) -> pd.DataFrame:
     """Closed-form Sobol' indices of ``sum_i b_i t_i + sum_{i<=j} q_ij t_i t_j``, ``t_i ~ U(-1/2, 1/2)``.
 
-    Variables in ``fixed`` (name -> normalised value ``u``) are held there; their terms with a
+    Variables in ``fixed`` (name -> normalized value ``u``) are held there; their terms with a
     free variable become linear in it. Returns a DataFrame indexed by the free variables, columns
     ``S1, ST`` (NaN when the polynomial is constant).
     """
@@ -54,7 +54,7 @@ def polynomial_indices(linear, quadratic, names: Sequence[str]) -> pd.DataFrame:
     Parameters
     ----------
     linear : array_like (d,)
-        Coefficients ``a_i`` of the raw (not centred) normalised variables.
+        Coefficients ``a_i`` of the raw (not centred) normalized variables.
     quadratic : array_like (d, d)
         ``A_ij`` for i <= j (the lower triangle is ignored).
     names : sequence of str

@@ -1,7 +1,7 @@
 """Sobol' global sensitivity indices with bootstrap confidence intervals (SALib), SALib-style.
 
 A :class:`SobolProblem` names the sampled variables, their bounds and units (for the vehicle:
-:func:`design_problem`, the 21 normalised variables of :func:`pedsafe.vehicle.design_space`,
+:func:`design_problem`, the 21 normalized variables of :func:`pedsafe.vehicle.design_space`,
 optionally with some fixed). :func:`sample` draws Saltelli's cross-sampled matrix from a
 scrambled Sobol' sequence (``SALib.sample.sobol``); the model is evaluated on every row; and
 :func:`analyze` returns first-order and total indices with bootstrap confidence intervals
@@ -103,11 +103,11 @@ class SobolProblem:
     lower, upper : tuple of float
         Sampling bounds of every variable, in ``units``.
     units : tuple of str
-        Unit of each sampled coordinate (``"1"`` for the normalised design variables).
+        Unit of each sampled coordinate (``"1"`` for the normalized design variables).
     fixed : mapping of str to float
         Variables held at a value (in ``units``); not sampled, no indices.
     si_lower, si_upper, si_units : tuple, optional
-        Physical bounds and SI units behind normalised coordinates (design problems).
+        Physical bounds and SI units behind normalized coordinates (design problems).
     """
 
     names: tuple[str, ...]
@@ -193,7 +193,7 @@ class SobolProblem:
 
 
 def design_problem(fixed: Mapping[str, float] | None = None, space=None) -> SobolProblem:
-    """The vehicle design problem: the 21 variables of seed Table 9.1, normalised to [0, 1].
+    """The vehicle design problem: the 21 variables of seed Table 9.1, normalized to [0, 1].
 
     Parameters
     ----------
@@ -207,7 +207,7 @@ def design_problem(fixed: Mapping[str, float] | None = None, space=None) -> Sobo
     -------
     SobolProblem
         Sampled coordinates ``u`` in [0, 1] (0 = lower, 1 = upper bound); the evaluator receives
-        the full (n, 21) normalised matrix, which ``space.to_physical`` maps to SI.
+        the full (n, 21) normalized matrix, which ``space.to_physical`` maps to SI.
     """
     from ..vehicle import design_space
 
@@ -490,14 +490,14 @@ def sobol_indices(
     conf_level: float = CONF_LEVEL,
     source: str = "direct",
 ) -> SobolResult:
-    """Sample, evaluate and analyse in one call (the direct route).
+    """Sample, evaluate and analyze in one call (the direct route).
 
     Parameters
     ----------
     problem : SobolProblem
     evaluator : callable
         ``evaluator(x) -> DataFrame`` with ``x`` the (n_rows, n_all) matrix of every variable in
-        the problem's units (for :func:`design_problem`: normalised designs, shape (n, 21)),
+        the problem's units (for :func:`design_problem`: normalized designs, shape (n, 21)),
         returning one row per input row and one column per output (e.g. a
         :class:`StudyEvaluator` or a :class:`~pedsafe.sensitivity.surrogate.Surrogate`).
     n_base : int
@@ -586,7 +586,7 @@ def study_outputs(study, speed_kph: float, outputs: Iterable[str] = DEFAULT_OUTP
     Returns
     -------
     (u, y) : (pandas.DataFrame, pandas.DataFrame)
-        ``u``: normalised designs (columns the 21 variable names), index ``design_id``; ``y``:
+        ``u``: normalized designs (columns the 21 variable names), index ``design_id``; ``y``:
         the outputs, same index, NaN where the run failed or the metric is absent.
     """
     from ..study import open_study
@@ -704,7 +704,7 @@ def compare_with_regression(result: SobolResult, output: str, regression, *, thr
     output : str
         The output of ``result`` the regression was fitted to.
     regression : pedsafe.study.regression.StepwiseResult
-        Fitted on the normalised variables, named either by variable name or by seed symbol
+        Fitted on the normalized variables, named either by variable name or by seed symbol
         (``v1``..``v21``, as the study report does).
     threshold : float
         Influence threshold on ``ST - ST_conf`` (:data:`INFLUENTIAL_ST`).

@@ -2,7 +2,7 @@
 
 When the simulator is too costly for the N (D + 2) runs of a direct Sobol' analysis, the indices
 are computed on a surrogate fitted to an existing study (the 250 Latin hypercube designs of
-seed chapter 9). The surrogate is a polynomial in the normalised variables ``u`` (centred,
+seed chapter 9). The surrogate is a polynomial in the normalized variables ``u`` (centred,
 ``t = u - 1/2``)::
 
     f(t) = b0 + sum_i b_i t_i [+ sum_i c_i t_i^2] [+ sum_{i<j} d_ij t_i t_j]
@@ -11,7 +11,7 @@ seed chapter 9). The surrogate is a polynomial in the normalised variables ``u``
 and all two-way interactions: 1 + 21 + 21 + 210 = 253 coefficients for 21 variables). The
 coefficients are found by least squares with a ridge penalty ``lam ||beta||^2`` on all but the
 intercept (needed: 250 designs cannot determine 253 coefficients by plain least squares), with
-``lam`` chosen on a grid by k-fold cross-validation (generalised cross-validation was tried and
+``lam`` chosen on a grid by k-fold cross-validation (generalized cross-validation was tried and
 rejected: with more coefficients than designs it picks the interpolating ``lam -> 0``, whose
 held-out R^2 on the synthetic study was below 0); a tiny ``lam`` is ordinary least squares.
 
@@ -191,7 +191,7 @@ def _fit_multi(u: np.ndarray, y: np.ndarray, degree: str, folds: int, seed):
 
 @dataclass(frozen=True)
 class ResponseSurface:
-    """A fitted polynomial in centred normalised variables ``t = u - 1/2`` (one output).
+    """A fitted polynomial in centred normalized variables ``t = u - 1/2`` (one output).
 
     Attributes
     ----------
@@ -219,7 +219,7 @@ class ResponseSurface:
     cv: CVScore
 
     def predict(self, u) -> np.ndarray:
-        """Predicted output at normalised designs ``u`` (n, d), shape (n,)."""
+        """Predicted output at normalized designs ``u`` (n, d), shape (n,)."""
         t = _check_u(u, len(self.names)) - 0.5
         return self.intercept + t @ self.linear + np.einsum("ni,ij,nj->n", t, self.quadratic, t)
 
@@ -229,7 +229,7 @@ class ResponseSurface:
         Parameters
         ----------
         fixed : mapping of str to float, optional
-            Variables held at a normalised value (as :class:`SobolProblem.fixed`).
+            Variables held at a normalized value (as :class:`SobolProblem.fixed`).
 
         Returns
         -------
@@ -242,9 +242,9 @@ class ResponseSurface:
 def _check_u(u, d: int) -> np.ndarray:
     arr = np.atleast_2d(np.asarray(u, dtype=float))
     if arr.ndim != 2 or arr.shape[1] != d:
-        raise InputError("u", arr.shape, f"(n, {d}) normalised designs")
+        raise InputError("u", arr.shape, f"(n, {d}) normalized designs")
     if not np.all(np.isfinite(arr)):
-        raise InputError("u", "NaN or inf", "finite normalised values")
+        raise InputError("u", "NaN or inf", "finite normalized values")
     return arr
 
 
@@ -268,7 +268,7 @@ def fit_response_surface(u, y, *, degree: str = "quadratic", folds: int = DEFAUL
     Parameters
     ----------
     u : array_like (n, d)
-        Normalised designs in [0, 1] (the study's ``u_*`` columns).
+        Normalized designs in [0, 1] (the study's ``u_*`` columns).
     y : array_like (n,)
         Output values (finite).
     degree : {"linear", "pure_quadratic", "quadratic"}
@@ -307,7 +307,7 @@ def fit_response_surface(u, y, *, degree: str = "quadratic", folds: int = DEFAUL
 
 @dataclass(frozen=True)
 class Surrogate:
-    """Response surfaces of several outputs over the same normalised variables.
+    """Response surfaces of several outputs over the same normalized variables.
 
     Callable as an evaluator: ``surrogate(u) -> DataFrame`` (one column per output).
     """
@@ -324,7 +324,7 @@ class Surrogate:
         return self.predict(u)
 
     def predict(self, u, outputs: Iterable[str] | None = None) -> pd.DataFrame:
-        """Predictions at normalised designs ``u`` (n, d)."""
+        """Predictions at normalized designs ``u`` (n, d)."""
         keys = self.outputs if outputs is None else tuple(outputs)
         for k in keys:
             if k not in self.surfaces:
@@ -347,7 +347,7 @@ def fit_surrogate(u, outputs, *, degree: str = "quadratic", folds: int = DEFAULT
     Parameters
     ----------
     u : pandas.DataFrame or array_like (n, d)
-        Normalised designs; DataFrame column names name the variables.
+        Normalized designs; DataFrame column names name the variables.
     outputs : pandas.DataFrame
         One column per output, rows aligned with ``u``; rows with any NaN are dropped
         (failed runs), for all outputs alike.

@@ -4,7 +4,7 @@ The functions take the frames that :mod:`pedsafe.study.store` documents and retu
 nothing is read from disk and nothing is drawn here (see :mod:`pedsafe.study.figures`).
 
 - ``designs``: index ``design_id``; one SI column per design variable name
-  (:func:`pedsafe.vehicle.design_space`) and ``u_<name>`` normalised to 0..1.
+  (:func:`pedsafe.vehicle.design_space`) and ``u_<name>`` normalized to 0..1.
 - ``runs``: one row per run: ``design_id, speed_kph, status, reason`` and one column per injury
   metric (SI, NaN if absent).
 - ``losses``: one row per ok run: ``design_id, speed_kph`` and ``NISS, WBFCI, P_death, LYLF,
@@ -70,9 +70,9 @@ LOSS_METRICS: tuple[str, ...] = ("LYLF", "LYLD", "LYLC")
 ALL_METRICS: tuple[str, ...] = ("NISS", "WBFCI", "P_death", "LYLF", "LYLD", "LYLC")
 
 #: Exposure of the two DOE speeds, seed §9.3: low-speed (25 km/h) crashes are four times as likely
-#: as 40 km/h crashes in NHTSA GES (Leaf and Preusser 1999); weights are normalised to sum to 1
+#: as 40 km/h crashes in NHTSA GES (Leaf and Preusser 1999); weights are normalized to sum to 1
 #: (evidence, by magnitude: the weighted IQRs of seed Table 9.9, LYLF 1.21, LYLD 0.51, LYLC 1.34,
-#: are of the size of the per-speed IQRs of Table 9.3, e.g. LYLF 0.85 and 3.34; the unnormalised
+#: are of the size of the per-speed IQRs of Table 9.3, e.g. LYLF 0.85 and 3.34; the unnormalized
 #: 4 L25 + L40 would give IQRs about five times larger. An IQR of a weighted sum need not lie
 #: between its parts' IQRs: the seed's own LYLC, 1.34, is below both 1.42 and 3.38).
 EXPOSURE_WEIGHTS: Mapping[float, float] = {25.0: 4.0, 40.0: 1.0}
@@ -327,9 +327,9 @@ def spread_summary(
         Losses (one row per design, or per design and speed) with ``<metric>`` and
         ``<metric>_se`` columns.
     metrics : iterable of str
-        Loss metrics to summarise.
+        Loss metrics to summarize.
     by : str or None
-        Column to group by (default ``speed_kph``); None summarises the whole frame.
+        Column to group by (default ``speed_kph``); None summarizes the whole frame.
     n_boot : int
         Design-bootstrap replicates (0 to skip).
     seed : int or numpy.random.Generator
@@ -459,7 +459,7 @@ def bin_counts(values, edges) -> pd.DataFrame:
 def binned_variables(
     values: pd.Series, designs: pd.DataFrame, edges=None
 ) -> pd.DataFrame:
-    """Normalised design variables of the designs in each loss bin (seed Figs 9.7 / 9.8 / 9.15).
+    """Normalized design variables of the designs in each loss bin (seed Figs 9.7 / 9.8 / 9.15).
 
     Parameters
     ----------
@@ -474,7 +474,7 @@ def binned_variables(
     -------
     pandas.DataFrame
         One row per bin and variable: ``bin, variable, symbol, n_designs, median, q1, q3`` of
-        the normalised value (MATLAB quantile rule); empty bins have ``n_designs = 0`` and NaN.
+        the normalized value (MATLAB quantile rule); empty bins have ``n_designs = 0`` and NaN.
     """
     if not isinstance(values, pd.Series):
         raise InputError("values", type(values).__name__, "a pandas Series indexed by design_id")
@@ -658,7 +658,7 @@ def loss_table(losses: pd.DataFrame, design_ids, metrics: Iterable[str] = ("LYLC
 
 
 def design_table(designs: pd.DataFrame, design_ids) -> pd.DataFrame:
-    """Normalised design variables of chosen designs, columns ``v1..v21`` (seed Table 9.7)."""
+    """Normalized design variables of chosen designs, columns ``v1..v21`` (seed Table 9.7)."""
     symbols = variable_symbols()
     _need_columns(designs, [f"u_{n}" for n in symbols], "designs")
     ids = list(design_ids)

@@ -120,7 +120,7 @@ def wbfci_vs_niss(frames: Mapping[str, pd.DataFrame]) -> Figure:
 
 
 def binned_variables_figure(table: pd.DataFrame, title: str) -> Figure:
-    """Median normalised design variable in each LYLC bin, as a heat map (seed Figs 9.7 / 9.8 / 9.15).
+    """Median normalized design variable in each LYLC bin, as a heat map (seed Figs 9.7 / 9.8 / 9.15).
 
     The seed shows one box plot per bin; the same medians are drawn here as one grid (rows: bins
     with their number of designs, columns: v1..v21), each cell annotated with its median, which
@@ -145,7 +145,7 @@ def binned_variables_figure(table: pd.DataFrame, title: str) -> Figure:
     ax.set_xticks(np.arange(len(symbols)), symbols, fontsize=7)
     ax.set_yticks(np.arange(len(bins)), [f"{b} ({int(k)})" for b, k in zip(bins, n, strict=True)], fontsize=7)
     ax.set_ylabel("LYLC bin, years (designs)")
-    ax.set_title(f"{title}: median normalised design variable per LYLC bin", fontsize=10)
+    ax.set_title(f"{title}: median normalized design variable per LYLC bin", fontsize=10)
     fig.colorbar(im, ax=ax, shrink=0.8, label="median (0 = lower, 1 = upper bound)")
     return fig
 
@@ -186,7 +186,7 @@ def omission_figure(table: pd.DataFrame, metric: str) -> Figure:
 
 def sensitivity_figure(runs: pd.DataFrame, designs: pd.DataFrame, metric: str, variable: str | None,
                        figure: str = "") -> Figure:
-    """Injury metric against one normalised design variable, per speed (seed Figs 9.17-9.26).
+    """Injury metric against one normalized design variable, per speed (seed Figs 9.17-9.26).
 
     Parameters
     ----------
@@ -214,7 +214,7 @@ def sensitivity_figure(runs: pd.DataFrame, designs: pd.DataFrame, metric: str, v
             u = designs.reindex(sub["design_id"])[f"u_{variable}"].to_numpy(float)
             ax.plot(u[ok], y[ok], "o", ms=3, color="tab:purple")
             ax.set_xlim(-0.03, 1.03)
-            ax.set_xlabel(f"normalised {variable}")
+            ax.set_xlabel(f"normalized {variable}")
         ax.set_ylabel(_metric_label(metric))
         ax.set_title(f"{speed:g} km/h ({int(ok.sum())} runs)", fontsize=9)
         ax.grid(alpha=0.3)

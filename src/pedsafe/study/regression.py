@@ -1,6 +1,6 @@
 """Stepwise linear regression with two-way interactions, emulating MATLAB ``stepwiselm`` defaults.
 
-Seed §9.3 fitted LYLC to the normalised design variables with MATLAB's ``stepwiselm`` (Tables
+Seed §9.3 fitted LYLC to the normalized design variables with MATLAB's ``stepwiselm`` (Tables
 9.4 / 9.5). :func:`stepwise_lm` follows the documented defaults of that function:
 
 - starting model ``'constant'`` (intercept only), which is also the smallest model kept;
@@ -148,7 +148,7 @@ def _removable(model: list[Term]) -> list[Term]:
 
 
 def _add_pvalues(model: list[Term], cands: list[Term], x: np.ndarray, y: np.ndarray):
-    """F and p of adding each candidate to the model (one df each), vectorised with QR."""
+    """F and p of adding each candidate to the model (one df each), vectorized with QR."""
     a = _design(model, x)
     n = y.size
     q, _ = np.linalg.qr(a)
@@ -205,7 +205,7 @@ def stepwise_lm(
     Parameters
     ----------
     x : pandas.DataFrame
-        Predictors, one column each (the study passes the normalised design variables named
+        Predictors, one column each (the study passes the normalized design variables named
         ``v1..v21``); column names name the terms.
     y : array_like, shape (n,)
         Response (e.g. LYLC in years).

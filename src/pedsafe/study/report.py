@@ -272,7 +272,7 @@ def _binned(w: _Writer, lylc: pd.Series, inp: ReportInputs, key, label: str, tag
     w.table(counts, f"Designs per LYLC bin, {label} (edges {', '.join(f'{e:g}' for e in edges)} years; "
                     f"{len(lylc)} designs)", f"lylc_bins_{tag}")
     w.figure(fg.binned_variables_figure(table, label), f"fig_{figs[0]}_binned_{tag}",
-             f"Fig {figs[0]}: normalised design variables by LYLC bin, {label} ({len(lylc)} designs)")
+             f"Fig {figs[0]}: normalized design variables by LYLC bin, {label} ({len(lylc)} designs)")
     w.figure(fg.bin_histogram(counts, f"Designs by LYLC, {label}"), f"fig_{figs[1]}_hist_{tag}",
              f"Fig {figs[1]}: frequency of designs by LYLC, {label} ({len(lylc)} designs)")
 
@@ -312,7 +312,7 @@ def _section_regression(w: _Writer, losses: pd.DataFrame, designs: pd.DataFrame)
     w.p(f"Emulates MATLAB stepwiselm defaults: start from the constant model, upper model 'interactions' "
         f"(all linear terms and two-way products), criterion 'sse' (F-test p-value), PEnter = {PENTER}, "
         f"PRemove = {PREMOVE}, hierarchy kept (an interaction enters only after both of its linear terms; "
-        f"a linear term stays while an interaction uses it). Predictors are the normalised variables v1..v21. "
+        f"a linear term stays while an interaction uses it). Predictors are the normalized variables v1..v21. "
         f"Final fit: statsmodels OLS (95 % CI). With 231 candidate terms at PEnter 0.05 some entries are "
         f"expected by chance. The MC error of LYLC is part of the residual.", "note")
     symbols = an.variable_symbols()
@@ -366,7 +366,7 @@ def _section_best(w: _Writer, losses: pd.DataFrame, inp: ReportInputs):
                    f"(each value one run; chosen among {losses['design_id'].nunique()} designs)", "table_9_6_best_worst",
             csv_frame=lt.assign(role=list(ext["role"])), index=True)
     dt = an.design_table(inp.designs, ids)
-    w.table(dt.round(2), "Table 9.7: normalised design variables of these designs", "table_9_7_design_variables", index=True)
+    w.table(dt.round(2), "Table 9.7: normalized design variables of these designs", "table_9_7_design_variables", index=True)
     mt = an.metric_table(inp.runs, ids)
     w.table(mt, "Table 9.8: injury metrics of these designs (SI: HIC in g^2.5 s, Cmax_ap dimensionless, "
                 "pelvis force N, moments N m; one run per value)", "table_9_8_injury_metrics", index=True)
@@ -437,7 +437,7 @@ def _section_sensitivity(w: _Writer, inp: ReportInputs, keep: pd.Index):
             w.p(f"Fig {fig}: {metric} not in the runs' metrics; not plotted.", "warn")
             continue
         w.figure(fg.sensitivity_figure(runs, inp.designs, metric, var, fig), f"fig_{fig.replace('.', '_')}_{metric}",
-                 f"Fig {fig}: {metric}" + (f" vs normalised {var}" if var else " over the designs") + f" ({n} runs)")
+                 f"Fig {fig}: {metric}" + (f" vs normalized {var}" if var else " over the designs") + f" ({n} runs)")
 
 
 def build_report(inputs: ReportInputs, out) -> Path:
@@ -498,7 +498,7 @@ def read_end_time_losses(path) -> pd.DataFrame:
 
 
 def report_study(path, out=None, *, end_time_losses: pd.DataFrame | None = None) -> Path:
-    """Analyse the study in ``path`` and write its report (``pedsafe study report``).
+    """Analyze the study in ``path`` and write its report (``pedsafe study report``).
 
     Parameters
     ----------

@@ -11,7 +11,7 @@ Layout of a study directory::
 
 Ledger tables:
 
-- ``designs(design_id INTEGER PRIMARY KEY, u_1..u_21 REAL, x_1..x_21 REAL)`` -- normalised
+- ``designs(design_id INTEGER PRIMARY KEY, u_1..u_21 REAL, x_1..x_21 REAL)`` -- normalized
   coordinates and SI values in seed order v1..v21 (names: :func:`pedsafe.vehicle.design_space`).
 - ``runs(design_id, speed_kph, status, reason, metrics_json, summary_json, started, finished,
   worker)``, PRIMARY KEY (design_id, speed_kph); one transaction per finished run.
@@ -243,15 +243,15 @@ class StudyConfig:
 
 
 class StudyLockedError(LedgerLockedError):
-    """Another process is running this study (or optimisation, or population run)."""
+    """Another process is running this study (or optimization, or population run)."""
 
 
 def design_matrix(config: StudyConfig) -> np.ndarray:
-    """The normalised Latin hypercube of a study, shape (n_designs, 21).
+    """The normalized Latin hypercube of a study, shape (n_designs, 21).
 
     ``scipy.stats.qmc.LatinHypercube(d=21, seed=numpy.random.default_rng(seed)).random(n)``: one
     point in each of the n strata of every variable, at a random position in the stratum (seed
-    §9.2 used MATLAB ``lhsdesign`` on the normalised box, which stratifies the same way and by
+    §9.2 used MATLAB ``lhsdesign`` on the normalized box, which stratifies the same way and by
     default also keeps the best of a few hypercubes by the maximin criterion; that step is not
     applied here).
     """
@@ -276,7 +276,7 @@ def create_study(path, config: StudyConfig, *, designs_u=None) -> Study:
     config : StudyConfig
         The plan.
     designs_u : array_like, shape (n_designs, 21), optional
-        Normalised designs to store instead of the Latin hypercube of :func:`design_matrix`
+        Normalized designs to store instead of the Latin hypercube of :func:`design_matrix`
         (e.g. a Saltelli sample of :mod:`pedsafe.sensitivity`). Reopening with ``designs_u``
         checks that they equal the stored designs bit for bit. :func:`run_study` then runs them
         like any study.
@@ -546,7 +546,7 @@ class Study(Ledger):
     # -- reading --------------------------------------------------------------------------------
     @guard_ledger_method
     def design_values(self) -> tuple[np.ndarray, np.ndarray]:
-        """(u, x): normalised and SI design arrays, shape (n_designs, 21), row i = design_id i."""
+        """(u, x): normalized and SI design arrays, shape (n_designs, 21), row i = design_id i."""
         n = len(design_space())
         cols = ", ".join(ledger.design_columns(n))
         rows = self.connection().execute(f"SELECT {cols} FROM designs ORDER BY design_id").fetchall()
@@ -555,7 +555,7 @@ class Study(Ledger):
 
     def designs(self):
         """The designs: index ``design_id``; columns the 21 variable names (SI values), then
-        ``u_<name>`` (normalised 0..1)."""
+        ``u_<name>`` (normalized 0..1)."""
         import pandas as pd
 
         names = design_space().names

@@ -1,6 +1,6 @@
 """A synthetic simulator: a TEST DOUBLE for the study pipeline, NOT a physical model.
 
-:class:`SyntheticSimulator` maps a design's normalised variables and the impact speed to injury
+:class:`SyntheticSimulator` maps a design's normalized variables and the impact speed to injury
 metrics through a fixed smooth formula with known coefficients, so that the study (LHS, parallel
 runs, ledger, scoring, report) runs end to end and is tested without MuJoCo. Its numbers mean
 nothing about pedestrians: every coefficient below was *chosen* (not measured) so that the
@@ -10,7 +10,7 @@ simulator name (``"synthetic"``) with every study, and the command line never us
 is named (``--simulator synthetic``).
 
 The formula, for metric ``m`` with base value ``b`` at 40 km/h, speed exponent ``p``, linear
-coefficients ``c_j`` and quadratic coefficients ``q_j`` on the normalised variables ``u_j``::
+coefficients ``c_j`` and quadratic coefficients ``q_j`` on the normalized variables ``u_j``::
 
     m = b * (v / 40 km/h)**p * exp(sum_j c_j (u_j - 1/2) + sum_j q_j (u_j - 1/2)**2 + s * z)
 
@@ -73,7 +73,7 @@ FAIL_VARIABLES = ("bonnet_angle", "windscreen_peak_force")
 _HEAD_TIME_40_S = 0.13
 #: Exponent of head impact time on speed, t ~ v**-0.8 (chosen).
 _HEAD_TIME_SPEED_EXP = 0.8
-#: Log-sensitivity of head impact time to the normalised bonnet length (chosen: longer bonnet,
+#: Log-sensitivity of head impact time to the normalized bonnet length (chosen: longer bonnet,
 #: later head contact).
 _HEAD_TIME_BONNET = 0.3
 #: Head speed relative to the vehicle at contact / vehicle speed (chosen, order of 0.9).
@@ -173,7 +173,7 @@ class SyntheticSimulator:
         if self.cost_s > 0:
             _burn_cpu(self.cost_s)
         sp = design_space()
-        u = dict(zip(sp.names, design.normalised, strict=True))
+        u = dict(zip(sp.names, design.normalized, strict=True))
         fail_sum = sum(u[name] for name in FAIL_VARIABLES)
         if speed >= FAIL_MIN_SPEED_KPH and fail_sum > FAIL_SUM:
             reason = (
@@ -205,7 +205,7 @@ class SyntheticSimulator:
     @staticmethod
     def head_impact_time(design: VehicleDesign, speed_kph: float) -> float:
         """Synthetic head impact time, s: ``0.13 s (40 / v)**0.8 exp(0.3 (u_bonnet_length - 1/2))``."""
-        u_len = float(design.normalised[design_space().index("bonnet_length")])
+        u_len = float(design.normalized[design_space().index("bonnet_length")])
         return (
             _HEAD_TIME_40_S
             * (REFERENCE_SPEED_KPH / float(speed_kph)) ** _HEAD_TIME_SPEED_EXP

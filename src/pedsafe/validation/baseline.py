@@ -340,7 +340,7 @@ def seed_design_lines(runs: list[SeedDesignRun]) -> list[str]:
         agree (a speed with a failed run is not ranked).
     """
     lines = ["## The seed's own designs against its UVAPED results (Tables 9.6-9.8)", "",
-             "The seed prints the normalised variables of its DOE's best design (25) and worst "
+             "The seed prints the normalized variables of its DOE's best design (25) and worst "
              "designs (34 at 40 km/h, 204 at 25 km/h) in Table 9.7 "
              "(`pedsafe.validation.seed_designs`, `data/validation/seed_table_9_7.csv`), and "
              "its UVAPED model's metrics and life years lost for them in Tables 9.8 and 9.6. "

@@ -4,7 +4,7 @@ The rating compares two non-ambiguous time histories with four sub-scores, each 
 
 - **corridor** C: the share of samples inside a corridor around the reference, the inner/outer
   half-widths being fractions of the reference's absolute maximum;
-- **phase** P: the time shift that maximises the cross-correlation (within 20 % of the interval),
+- **phase** P: the time shift that maximizes the cross-correlation (within 20 % of the interval),
   scored linearly against that maximum allowable shift;
 - **magnitude** M: the L1 error of the phase-shifted signals after dynamic time warping (DTW),
   relative to the reference;
@@ -108,7 +108,7 @@ ISO_SAMPLE_INTERVAL_S = 1e-4
 
 # Correlations equal to this many decimals count as ties; a tie goes to the smallest shift, a lag of
 # the test before a lead ([TUG]: the left shift is tried first and only a strictly greater value
-# replaces the best). Rounding makes the tie rule immune to the last-bit noise of the vectorised sums.
+# replaces the best). Rounding makes the tie rule immune to the last-bit noise of the vectorized sums.
 _RHO_TIE_DECIMALS = 12
 # Relative tolerance for "uniformly sampled" and for matching the interval ends to samples.
 _UNIFORM_RTOL = 1e-6
@@ -421,7 +421,7 @@ def _dtw_path(x: np.ndarray, y: np.ndarray, radius: int) -> tuple[np.ndarray, np
 
     Local cost (x_i - y_j)^2, steps (i-1, j), (i, j-1), (i-1, j-1) of weight 1, cells with
     |i - j| < radius. Ties go to the first of vertical (i-1, j), horizontal (i, j-1), diagonal,
-    as in [ANX]. The accumulated cost is swept one anti-diagonal at a time (vectorised, exact:
+    as in [ANX]. The accumulated cost is swept one anti-diagonal at a time (vectorized, exact:
     each cell is the same ``cost + min(three)`` as the textbook double loop).
     """
     n = x.size

@@ -1,6 +1,6 @@
 """Neck component test of seed chapter 6.2: NBDL volunteer frontal flexion at 15 g.
 
-The Naval Biodynamics Laboratory (NBDL) sled tests (Ewing & Thomas 1972; re-analysed by
+The Naval Biodynamics Laboratory (NBDL) sled tests (Ewing & Thomas 1972; re-analyzed by
 Thunnissen et al. 1995) decelerated seated, belted volunteers at about 15 g and recorded the
 head and first thoracic vertebra (T1) kinematics. The seed (Bollapragada 2019, sec. 6.2) locked
 every joint of its model below T1 and drove T1 with the measured T1 acceleration pulse. This

@@ -259,7 +259,7 @@ def compare(reference: Reference, model_x, model_y) -> SignalComparison:
 
 
 def _rating_step(x_name: str, lo: float, hi: float) -> float:
-    # ISO/TS 18571 asks for 10 kHz time histories; a coarser digitised corridor, or a
+    # ISO/TS 18571 asks for 10 kHz time histories; a coarser digitized corridor, or a
     # non-time abscissa (deflection), is resampled to RATING_SAMPLES points over the overlap.
     step = (hi - lo) / RATING_SAMPLES
     return min(ISO_SAMPLE_INTERVAL_S, step) if x_name == "time" else step

@@ -93,7 +93,7 @@ CONTACTS = ("tissue", "native")
 START_GAP_M = 1e-3
 #: Contact-pair solref (time constant [s], damping ratio). Labelled default: a stiff, critically
 #: damped contact, so the measured compliance is the pedestrian's (rib/abdomen plate springs,
-#: joints), not the contact's. MuJoCo native contact is mass-normalised (pitfall 7 of
+#: joints), not the contact's. MuJoCo native contact is mass-normalized (pitfall 7 of
 #: shared/research/mujoco-feasibility.md): no N/m value can be stated; 1 ms is 10 steps of the
 #: default 0.1 ms step (MuJoCo clamps it at >= 2 steps).
 CONTACT_SOLREF = (1e-3, 1.0)
@@ -441,7 +441,7 @@ def impact_test(impactor: PendulumImpactor, *, speed_mps: float, target, directi
         in a pedestrian body (body frame, in the built stance). The impactor axis (disc) or its
         mid-point (bar, sphere) moves along the line through this point.
     direction : array_like (3,)
-        Impact direction in the world (normalised here; a bar needs a non-vertical direction).
+        Impact direction in the world (normalized here; a bar needs a non-vertical direction).
     contact_geoms : sequence of str
         Pedestrian geoms the impactor may touch (no other contact is made by it).
     duration_s : float

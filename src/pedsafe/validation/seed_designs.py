@@ -1,6 +1,6 @@
 """The seed's best and worst DOE designs (Tables 9.6-9.8): inputs and the UVAPED outputs.
 
-Bollapragada 2019 prints, for three designs of its 40 / 25 km/h DOE, the normalised design
+Bollapragada 2019 prints, for three designs of its 40 / 25 km/h DOE, the normalized design
 variables (Table 9.7), the life years lost (Table 9.6) and the injury metrics of its UVAPED
 model (Table 9.8, ``data/validation/seed_table_9_8.csv``). Running the same three designs through pedsafe gives a paired, design-by-
 design comparison with the seed's MADYMO model, and a check of the ranking (design 25 best at
@@ -24,7 +24,7 @@ from pedsafe.vehicle import VehicleDesign
 __all__ = ["SEED_DESIGN_FILE", "SEED_METRICS_FILE", "TABLE_9_6", "TABLE_9_8", "TABLE_9_8_UNITS", "WORST_DESIGN",
            "BEST_DESIGN", "seed_designs"]
 
-#: Bundled Table 9.7 file (normalised v1..v21 per design, with role and source columns).
+#: Bundled Table 9.7 file (normalized v1..v21 per design, with role and source columns).
 SEED_DESIGN_FILE = "seed_table_9_7.csv"
 
 #: Seed Table 9.6: (LYLC, LYLF, LYLD) in years of the UVAPED DOE, by speed [km/h] and design.
@@ -67,7 +67,7 @@ def seed_designs(path=None) -> dict[int, VehicleDesign]:
     Parameters
     ----------
     path : path-like, optional
-        A CSV with ``design_id``, ``v1`` .. ``v21`` (normalised, 0-1) columns; default the
+        A CSV with ``design_id``, ``v1`` .. ``v21`` (normalized, 0-1) columns; default the
         bundled ``data/validation/seed_table_9_7.csv``.
 
     Returns
@@ -78,7 +78,7 @@ def seed_designs(path=None) -> dict[int, VehicleDesign]:
     p = Path(path) if path is not None else Path(
         str(resources.files("pedsafe") / "data" / "validation" / SEED_DESIGN_FILE))
     if not p.is_file():
-        raise InputError("path", str(p), "an existing CSV of normalised designs")
+        raise InputError("path", str(p), "an existing CSV of normalized designs")
     table = pd.read_csv(p, comment="#")
     missing = [c for c in ("design_id", *_VARIABLES) if c not in table.columns]
     if missing:
@@ -87,5 +87,5 @@ def seed_designs(path=None) -> dict[int, VehicleDesign]:
     for _, row in table.iterrows():
         did = int(row["design_id"])
         u = row[list(_VARIABLES)].to_numpy(dtype=float)
-        out[did] = VehicleDesign.from_normalised(u, f"seed design {did}")
+        out[did] = VehicleDesign.from_normalized(u, f"seed design {did}")
     return out

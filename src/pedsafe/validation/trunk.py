@@ -72,7 +72,7 @@ MELVIN_IMPACTOR = PendulumImpactor(mass_kg=23.4, shape="disc", diameter_m=0.152)
 #: male; scaled with stature for other anthropometries (:data:`_REFERENCE_STATURE_M`).
 VIANO_BELOW_XIPHOID_M = 0.075
 #: Stature the test distances refer to [m]: the pedsafe 50th male (FIFTY_MALE, 1.76 m); the
-#: PMHS were near-50th males (labelled: the tests give no normalisation stature).
+#: PMHS were near-50th males (labelled: the tests give no normalization stature).
 _REFERENCE_STATURE_M = FIFTY_MALE.stature_m
 
 #: Simulated time after first contact [s] (labelled: longer than the force pulse of each test

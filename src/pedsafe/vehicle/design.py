@@ -179,12 +179,12 @@ class DesignSpace:
         raise InputError("design variable", name, "one of: " + ", ".join(self.names))
 
     def to_physical(self, u) -> np.ndarray:
-        """Map normalised coordinates to SI values.
+        """Map normalized coordinates to SI values.
 
         Parameters
         ----------
         u : array_like, shape (21,) or (n, 21)
-            Normalised coordinates in [0, 1] (0 = lower bound, 1 = upper bound), e.g. a
+            Normalized coordinates in [0, 1] (0 = lower bound, 1 = upper bound), e.g. a
             ``scipy.stats.qmc.LatinHypercube`` sample.
 
         Returns
@@ -205,8 +205,8 @@ class DesignSpace:
             raise InputError(f"u[{self.variables[col].name}]", float(value), "a number in [0, 1]")
         return self.lower + arr * (self.upper - self.lower)
 
-    def to_normalised(self, x) -> np.ndarray:
-        """Map SI values to normalised coordinates in [0, 1].
+    def to_normalized(self, x) -> np.ndarray:
+        """Map SI values to normalized coordinates in [0, 1].
 
         Parameters
         ----------
@@ -228,7 +228,7 @@ class DesignSpace:
     def latin_hypercube(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """A Latin hypercube sample of ``n`` designs over the whole box, in SI.
 
-        Seed §9.2 sampled 250 designs with MATLAB's ``lhsdesign`` on the normalised box; this is
+        Seed §9.2 sampled 250 designs with MATLAB's ``lhsdesign`` on the normalized box; this is
         the same stratification with ``scipy.stats.qmc.LatinHypercube`` (random points in each
         stratum), without the maximin selection among candidate hypercubes that ``lhsdesign``
         applies by default (as MathWorks documents it; not verified here).
@@ -279,7 +279,7 @@ class DesignSpace:
 class VehicleDesign:
     """One front-end design: the 21 values of Table 9.1, validated, in SI.
 
-    Construct with :meth:`from_array`, :meth:`from_normalised`, :meth:`from_mapping`,
+    Construct with :meth:`from_array`, :meth:`from_normalized`, :meth:`from_mapping`,
     :meth:`read_json` or :func:`baseline`. Values are read by name (``design.bonnet_angle`` in
     rad, ``design.bumper_force1`` in N) or as :attr:`values`.
     """
@@ -305,8 +305,8 @@ class VehicleDesign:
         return cls(values, label)
 
     @classmethod
-    def from_normalised(cls, u, label: str = "") -> VehicleDesign:
-        """Design from 21 normalised coordinates in [0, 1]."""
+    def from_normalized(cls, u, label: str = "") -> VehicleDesign:
+        """Design from 21 normalized coordinates in [0, 1]."""
         sp = design_space()
         return cls(sp.to_physical(u), label, space=sp)
 
@@ -400,9 +400,9 @@ class VehicleDesign:
         return self._space  # type: ignore[attr-defined]
 
     @property
-    def normalised(self) -> np.ndarray:
-        """Normalised coordinates in [0, 1], shape (21,)."""
-        return self.space.to_normalised(self.values)
+    def normalized(self) -> np.ndarray:
+        """Normalized coordinates in [0, 1], shape (21,)."""
+        return self.space.to_normalized(self.values)
 
     def __getattr__(self, name: str) -> float:
         # Named access in SI: design.bonnet_angle (rad), design.bumper_force1 (N), ...
@@ -450,7 +450,7 @@ class VehicleDesign:
         return out
 
     def to_json(self, path=None, *, units: str = "printed") -> str:
-        """Serialise to the design file format; write to ``path`` if given."""
+        """Serialize to the design file format; write to ``path`` if given."""
         obj = {
             "format": DESIGN_FILE_FORMAT,
             "version": DESIGN_FILE_VERSION,

@@ -127,7 +127,7 @@ class Profile:
     """The filleted side profile of one design.
 
     Build with :func:`profile`. Primitives are straight segments and circular arcs, stored as
-    arrays so :meth:`project` is vectorised over points.
+    arrays so :meth:`project` is vectorized over points.
 
     Attributes
     ----------
@@ -367,7 +367,7 @@ def _check_points(points) -> np.ndarray:
 
 
 def _segments_cross(a, b, c, d) -> np.ndarray:
-    """Whether segments a-b and c-d intersect (proper or touching), vectorised."""
+    """Whether segments a-b and c-d intersect (proper or touching), vectorized."""
 
     def orient(p, q, r):
         return (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])

@@ -36,7 +36,7 @@ keeps a permanent set), down to zero force; reloading
 follows the same line back up, then the loading curve. The energy dissipated by one cycle to
 ``d_max`` is the loading work minus ``F(d_max)^2 / (2 k_unload)``.
 
-Friction. Coulomb, coefficient :data:`FRICTION_COEFFICIENT`, regularised over
+Friction. Coulomb, coefficient :data:`FRICTION_COEFFICIENT`, regularized over
 :data:`FRICTION_SMOOTHING_SPEED`.
 
 Soft tissue in series. The struck body may carry a flesh layer (:class:`SoftTissue`):
@@ -150,7 +150,7 @@ UNLOADING_FACTOR = 1.0
 #: by vehicle-pedestrian friction.
 FRICTION_COEFFICIENT = 0.3
 
-#: Slip speed over which Coulomb friction is regularised, m/s (prototype value; its damping
+#: Slip speed over which Coulomb friction is regularized, m/s (prototype value; its damping
 #: mu*Fn/eps limits the explicit step, docs/research/mujoco-feasibility.md pitfall 6).
 FRICTION_SMOOTHING_SPEED = 0.1
 
@@ -581,7 +581,7 @@ def capsule_patch_area(radius, half_length, axis, normal, depth) -> np.ndarray:
 def friction_force(
     normal_force, slip_velocity, mu=FRICTION_COEFFICIENT, smoothing_speed=FRICTION_SMOOTHING_SPEED
 ):
-    """Regularised Coulomb friction, N.
+    """Regularized Coulomb friction, N.
 
     ``F_t = -mu F_n v / sqrt(|v|^2 + eps^2)``: opposes the tangential slip velocity ``v`` and
     tends to ``mu F_n`` once ``|v| >> eps``.
@@ -825,7 +825,7 @@ def calibrated_reference_area(impactor: Impactor, deflections) -> float:
     """Reference area with which ``impactor`` reproduces a region's curve, m^2.
 
     pedsafe applies the pressure ``F(d) / A_ref`` over the body's patch area ``a(d)``, so the
-    impactor feels ``F(d) a(d) / A_ref``. The area minimising the squared relative force error
+    impactor feels ``F(d) a(d) / A_ref``. The area minimizing the squared relative force error
     ``sum_k (a(d_k) / A_ref - 1)^2`` over the corridor deflections ``d_k`` is
 
         A_ref = sum_k a(d_k)^2 / sum_k a(d_k)
