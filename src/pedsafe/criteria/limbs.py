@@ -22,9 +22,11 @@ femur, tibia and other limb load cells and for spine and pelvis loads).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, finite_float
 from ..signals.channel import Channel
 from ..signals.filters import filter_channel
 
@@ -43,16 +45,29 @@ __all__ = [
 CFC_FORCE = 600
 
 
+def _require_finite(arr: np.ndarray, field: str, allowed: str = "finite numbers") -> np.ndarray:
+    """``arr`` unchanged when every element is finite; InputError naming the first that is not."""
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(f"{field}[{i}]", float(arr[i]), allowed)
+    return arr
+
+
+def _positive(value, field: str, allowed: str) -> float:
+    """``value`` as a finite float > 0; InputError with ``allowed`` otherwise."""
+    v = finite_float(value, field, allowed)
+    if v <= 0.0:
+        raise InputError(field, value, allowed)
+    return v
+
+
 def _signal(x, field: str) -> np.ndarray:
     """``x`` as a finite 1-D float array with at least one sample; InputError otherwise."""
     arr = np.asarray(x, dtype=float)
     if arr.ndim != 1 or arr.size < 1:
         raise InputError(field, f"shape {arr.shape}", "a 1-D array of samples")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{field}[{i}]", float(arr[i]), "finite numbers")
-    return arr
+    return _require_finite(arr, field)
 
 
 def _same_shape(a: np.ndarray, b: np.ndarray, name_a: str, name_b: str) -> None:
@@ -64,6 +79,32 @@ def _filtered(ch: Channel, cfc: int | None) -> Channel:
     if not isinstance(ch, Channel):
         raise InputError("channel", type(ch).__name__, "a pedsafe.signals.Channel")
     return ch if cfc is None else filter_channel(ch, cfc)
+
+
+def _require(channels: Mapping[str, Channel], name: str, needed_for: str) -> Channel:
+    """Channel ``name`` of ``channels`` (a ChannelSet or a plain mapping); InputError if absent."""
+    require = getattr(channels, "require", None)
+    if require is not None:
+        return require(name, needed_for=needed_for)
+    if name not in channels:
+        raise InputError("channel", name, f"a channel present in the input (needed for {needed_for})")
+    return channels[name]
+
+
+def _check_unit(ch: Channel, unit: str) -> None:
+    if ch.unit != unit:
+        raise InputError(f"{ch.name}.unit", ch.unit, f"{unit!r} (SI; convert at the reader)")
+
+
+def _one_time_base(chans: list[Channel], cfc: int | None) -> list[Channel]:
+    """``chans``, filtered at ``cfc`` (None: as given); InputError unless all share one time base."""
+    t0 = chans[0].time
+    for ch in chans[1:]:
+        if ch.time.shape != t0.shape or not np.array_equal(ch.time, t0):
+            raise InputError(f"{ch.name}.time", repr(ch), f"the same time base as {chans[0].name}")
+    if cfc is not None:
+        chans = [filter_channel(ch, cfc) for ch in chans]
+    return chans
 
 
 def _same_time(a: Channel, b: Channel) -> None:
