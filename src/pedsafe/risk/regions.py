@@ -100,23 +100,28 @@ _SKULL = RegionSpec(
 )
 
 
+def _substitute_ais2(region: str, seed: bool, function: str, note: str, absent: str) -> RegionSpec:
+    """A region the seed reading assesses at AIS2 with a labelled substitute ``function``, and
+    the Table F.1 reading leaves unassessed (``absent`` says why)."""
+    return RegionSpec(region, (2,), (function,), note=note) if seed else RegionSpec(region, (), (), note=absent)
+
+
 def _specs(reading: str) -> tuple[RegionSpec, ...]:
     seed = reading == "seed"
     head = _PRINTED if seed else _F1
     head_note = ("AIS 2-5: the printed AIS5+ curve and F.1's AIS 5 codes (seed reading)" if seed
                  else "F.1 IRF AIS2-4 (the printed AIS5+ curve unused)")
-    wrist = (RegionSpec("wrist", (2,), ("sub_wrist_force_ais2",),
-                        note="F.1: axial force, IRF AIS2; chapter 4 gives no function: substitute "
-                             "(Eq 4.10 parameters, axial compression of an upper-limb bone)")
-             if seed else
-             RegionSpec("wrist", (), (), note="no risk function: seed ch. 4 gives none for wrist "
-                                              "axial force (never assessed)"))
-    lumbar = (RegionSpec("lumbar", (2,), ("sub_lumbar_force_ais2",),
-                         note="F.1: compressive force, IRF AIS2; chapter 4 gives no function: "
-                              "substitute (Eq 4.19 parameters, axial bone compression)")
-              if seed else
-              RegionSpec("lumbar", (), (), note="no risk function: seed ch. 4 gives none for "
-                                                "lumbar compression or lateral Cmax (never assessed)"))
+    wrist = _substitute_ais2(
+        "wrist", seed, "sub_wrist_force_ais2",
+        "F.1: axial force, IRF AIS2; chapter 4 gives no function: substitute "
+        "(Eq 4.10 parameters, axial compression of an upper-limb bone)",
+        "no risk function: seed ch. 4 gives none for wrist axial force (never assessed)")
+    lumbar = _substitute_ais2(
+        "lumbar", seed, "sub_lumbar_force_ais2",
+        "F.1: compressive force, IRF AIS2; chapter 4 gives no function: "
+        "substitute (Eq 4.19 parameters, axial bone compression)",
+        "no risk function: seed ch. 4 gives none for lumbar compression or lateral Cmax "
+        "(never assessed)")
     return (
         _SKULL,
         RegionSpec("brain", head, _lv("eq4.4_csdm", head),
