@@ -208,13 +208,19 @@ def test_modes_are_registered():
     assert set(names) == {"FemurAP_Ivarsson2009_Mid_1p5mps", "TibiaL_Harden2021_4pt_6mps"}
 
 
-def test_femur_mode_quick_run():
-    r = bones.run_femurap_ivarsson2009_mid_1p5mps()
+def _quick_run(run, bone):
+    """One bone mode's comparison and extras, with the checks every bone mode must pass."""
+    r = run()
     assert r.status == "ok", r.reason
     (c,) = r.comparisons
     assert c.rating is not None and 0.0 <= c.rating.total <= 1.0
     extra = {k: v for k, v, _ in r.extra}
-    assert extra["model_fracture_moment"] == FRACTURE_MOMENT["femur_bending"]
+    assert extra["model_fracture_moment"] == FRACTURE_MOMENT[f"{bone}_bending"]
+    return c, extra
+
+
+def test_femur_mode_quick_run():
+    c, extra = _quick_run(bones.run_femurap_ivarsson2009_mid_1p5mps, "femur")
     assert extra["span"] == pytest.approx(np.mean(bones.ivarsson_spans_m()))
     # the foam phase: the model force 1 ms after time 0 is within 50 % of the tests' mean
     ref = c.reference
@@ -228,12 +234,7 @@ def test_femur_mode_quick_run():
 
 
 def test_tibia_mode_quick_run():
-    r = bones.run_tibial_harden2021_4pt_6mps()
-    assert r.status == "ok", r.reason
-    (c,) = r.comparisons
-    assert c.rating is not None and 0.0 <= c.rating.total <= 1.0
-    extra = {k: v for k, v, _ in r.extra}
-    assert extra["model_fracture_moment"] == FRACTURE_MOMENT["tibia_bending"]
+    _, extra = _quick_run(bones.run_tibial_harden2021_4pt_6mps, "tibia")
     # the J211 channel carries the hinge damping too: never below the spring moment's reading
     assert extra["model_peak_moment_in_window"] >= extra["model_peak_spring_moment_in_window"]
     assert extra["span"] == pytest.approx(2 * bones.HARDEN_HALF_SPAN_M)
