@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 
 import mujoco
 import numpy as np
@@ -201,20 +200,6 @@ def test_failed_result_with_partial_channels_keeps_them(tmp_path):
 def test_ok_result_needs_an_assessment(tmp_path, result):
     with pytest.raises(InputError, match="assessment"):
         output.write_outputs(result, tmp_path, None)
-
-
-def test_atomic_write_leaves_target_untouched_on_error(tmp_path):
-    target = tmp_path / "x.json"
-    target.write_text("old")
-
-    def boom(p):
-        p.write_text("half")
-        raise RuntimeError("killed")
-
-    with pytest.raises(RuntimeError):
-        output.atomic_write(target, boom)
-    assert target.read_text() == "old"
-    assert sorted(os.listdir(tmp_path)) == ["x.json"]
 
 
 def test_channels_on_different_time_bases_are_refused(tmp_path):

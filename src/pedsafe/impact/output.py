@@ -57,7 +57,6 @@ __all__ = [
     "JITTER_FILE",
     "RESULT_FILES",
     "PARQUET_FORMAT",
-    "atomic_write",
     "write_channels",
     "read_channels",
     "write_trajectories",
